@@ -1,0 +1,21 @@
+"""omopso-rl: multi-objective reinforcement learning by particle swarm and evolutionary search."""
+
+from importlib.metadata import PackageNotFoundError, version
+
+try:
+    __version__ = version("omopso-rl")
+except PackageNotFoundError:  # running from a source tree without installation
+    __version__ = "0.0.0"
+
+from .evaluation import evaluate_policies  # noqa: E402
+from .problem import make_problem  # noqa: E402
+
+__all__ = ["OMOPSO", "evaluate_policies", "make_problem", "__version__"]
+
+
+def __getattr__(name: str):
+    if name == "OMOPSO":
+        from .algorithms.omopso import OMOPSO
+
+        return OMOPSO
+    raise AttributeError(name)

@@ -1,0 +1,1 @@
+"""One module per ``omopso-rl`` sub-command."""

@@ -1,0 +1,94 @@
+"""Building MO-Gymnasium environments and describing their objectives."""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import warnings
+from functools import lru_cache
+
+import gymnasium as gym
+import mo_gymnasium  # noqa: F401  (registers the MO-Gymnasium ids)
+import numpy as np
+
+from .errors import UserError
+
+# MO-Gymnasium gives no objective names; these follow each environment's docstring.
+OBJECTIVE_NAMES: dict[str, tuple[str, ...]] = {
+    "mo-reacher-v5": ("target_1", "target_2", "target_3", "target_4"),
+    "mo-hopper-v5": ("forward", "jump", "energy"),
+    "mo-hopper-2obj-v5": ("forward", "jump"),
+    "mo-walker2d-v5": ("forward", "energy"),
+    "mo-ant-v5": ("x_velocity", "y_velocity", "energy"),
+    "mo-ant-2obj-v5": ("x_velocity", "y_velocity"),
+    "mo-humanoid-v5": ("forward", "energy"),
+    "mo-halfcheetah-v5": ("forward", "energy"),
+    "mo-swimmer-v5": ("forward", "energy"),
+    "mo-mountaincar-v0": ("time", "reverse", "forward"),
+    "deep-sea-treasure-v0": ("treasure", "time"),
+}
+
+# The seven MuJoCo environments of the paper's study.
+PAPER_ENVIRONMENTS: tuple[str, ...] = (
+    "mo-reacher-v5",
+    "mo-hopper-v5",
+    "mo-walker2d-v5",
+    "mo-ant-v5",
+    "mo-humanoid-v5",
+    "mo-halfcheetah-v5",
+    "mo-swimmer-v5",
+)
+
+
+def check_env_id(env_id: str) -> None:
+    """Raise a one-line UserError unless ``env_id`` is a registered MO-Gymnasium id."""
+    if env_id not in gym.registry:
+        close = [k for k in gym.registry if env_id.split("-v")[0] in k][:5]
+        hint = f" (did you mean: {', '.join(close)}?)" if close else ""
+        raise UserError(f"unknown environment id {env_id!r}{hint}")
+    spec = gym.registry[env_id]
+    if "mo_gymnasium" not in str(spec.entry_point):
+        raise UserError(f"{env_id!r} is not a multi-objective (MO-Gymnasium) environment")
+
+
+def make_env(env_id: str, max_episode_steps: int | None = None, **kwargs) -> gym.Env:
+    """A fresh environment, its time limit optionally capped at ``max_episode_steps``."""
+    check_env_id(env_id)
+    with warnings.catch_warnings(), contextlib.redirect_stderr(io.StringIO()):
+        warnings.simplefilter("ignore")
+        env = gym.make(env_id, disable_env_checker=True, **kwargs)
+        if max_episode_steps is not None:
+            limit = env.spec.max_episode_steps
+            if limit is None or max_episode_steps < limit:
+                env = gym.wrappers.TimeLimit(env.unwrapped, max_episode_steps)
+    return env
+
+
+def episode_limit(env_id: str, max_episode_steps: int | None = None) -> int | None:
+    """The number of steps after which an episode is truncated (None: no limit)."""
+    limit = gym.registry[env_id].max_episode_steps
+    if max_episode_steps is None:
+        return limit
+    return max_episode_steps if limit is None else min(limit, max_episode_steps)
+
+
+@lru_cache(maxsize=64)
+def describe(env_id: str) -> tuple[gym.Space, gym.Space, int]:
+    """Observation space, action space and number of objectives of ``env_id``."""
+    env = make_env(env_id)
+    try:
+        reward_space = env.unwrapped.reward_space
+        n_objectives = int(np.prod(reward_space.shape))
+        return env.observation_space, env.action_space, n_objectives
+    finally:
+        env.close()
+
+
+def objective_names(env_id: str, n_objectives: int | None = None) -> list[str]:
+    """Names of the objectives, from the table above or ``objective_<i>``."""
+    if n_objectives is None:
+        n_objectives = describe(env_id)[2]
+    names = OBJECTIVE_NAMES.get(env_id)
+    if names is None or len(names) != n_objectives:
+        return [f"objective_{i}" for i in range(n_objectives)]
+    return list(names)

@@ -1,0 +1,118 @@
+"""Evaluating a population of policies: mean vector returns over seeded episodes.
+
+Every engine follows the same contract (:mod:`omopso_rl.seeding` for the seeds):
+
+- policy ``i`` of the call runs episodes ``j = 0 .. episodes-1``; episode ``j`` is reset with
+  ``episode_reset_seed(seed, j)`` for every policy, and a discrete policy samples its actions
+  with the uniform stream ``action_generator(seed, j)``;
+- the return of an episode is the (optionally discounted) sum of its vector rewards, from
+  reset until ``terminated`` or ``truncated`` (the time limit, or ``max_episode_steps``);
+- an episode whose simulation diverges (a non-finite observation or reward, or a MuJoCo
+  instability warning) ends there, and its return is ``DIVERGED_RETURN`` in every objective.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import UserError
+
+# Return given, per objective, to an episode whose simulation diverged.
+DIVERGED_RETURN = -1.0e6
+
+
+@dataclass
+class Evaluation:
+    """What one engine call measured."""
+
+    returns: np.ndarray  # (n_policies, episodes, n_objectives) per-episode returns
+    steps: int  # environment steps taken, over all policies and episodes
+    diverged: int = 0  # number of episodes that diverged
+
+    @property
+    def mean_returns(self) -> np.ndarray:
+        """(n_policies, n_objectives): the fitness of each policy."""
+        return self.returns.mean(axis=1)
+
+    @property
+    def episodes(self) -> int:
+        return int(self.returns.shape[0] * self.returns.shape[1])
+
+
+@dataclass(frozen=True)
+class EvaluationSettings:
+    """How policies are evaluated on one environment (shared by every call of a problem)."""
+
+    env_id: str
+    episodes: int = 5
+    hidden: tuple[int, ...] = (4, 4, 4)
+    activation: str = "tanh"
+    max_episode_steps: int | None = None
+    gamma: float = 1.0
+    engine: str = "gym"
+    workers: int = 1
+
+    def __post_init__(self) -> None:
+        if self.episodes < 1:
+            raise UserError(f"episodes must be at least 1, got {self.episodes}")
+        if self.max_episode_steps is not None and self.max_episode_steps < 1:
+            raise UserError(f"max_episode_steps must be at least 1, got {self.max_episode_steps}")
+        if not 0.0 <= self.gamma <= 1.0:
+            raise UserError(f"the discount factor gamma must lie in [0, 1], got {self.gamma}")
+        if self.workers < 1:
+            raise UserError(f"workers must be at least 1, got {self.workers}")
+        if self.engine not in ENGINES:
+            raise UserError(f"unknown engine {self.engine!r}; choose one of {', '.join(ENGINES)}")
+
+
+Engine = Callable[[EvaluationSettings, np.ndarray, int], Evaluation]
+
+
+def _gym_engine(settings: EvaluationSettings, weights: np.ndarray, seed: int) -> Evaluation:
+    from .gym_engine import evaluate
+
+    return evaluate(settings, weights, seed)
+
+
+# name -> engine; other engines register themselves here.
+ENGINES: dict[str, Engine] = {"gym": _gym_engine}
+DEFAULT_ENGINE = "gym"
+
+
+def evaluate(settings: EvaluationSettings, weights: np.ndarray, seed: int) -> Evaluation:
+    """Evaluate the policies ``weights`` (n_policies, n_weights) with one engine call."""
+    weights = np.atleast_2d(np.asarray(weights, dtype=np.float64))
+    return ENGINES[settings.engine](settings, weights, int(seed))
+
+
+def evaluate_policies(
+    env_id: str,
+    weights: np.ndarray,
+    *,
+    episodes: int = 5,
+    seed: int = 0,
+    engine: str | None = None,
+    workers: int = 1,
+    max_episode_steps: int | None = None,
+    hidden: tuple[int, ...] = (4, 4, 4),
+    activation: str = "tanh",
+    gamma: float = 1.0,
+) -> np.ndarray:
+    """Mean vector returns, shape (n_policies, n_objectives), in reward units."""
+    from ..envs import check_env_id
+
+    check_env_id(env_id)
+    settings = EvaluationSettings(
+        env_id=env_id,
+        episodes=episodes,
+        hidden=tuple(hidden),
+        activation=activation,
+        max_episode_steps=max_episode_steps,
+        gamma=gamma,
+        engine=engine or DEFAULT_ENGINE,
+        workers=workers,
+    )
+    return evaluate(settings, weights, seed).mean_returns

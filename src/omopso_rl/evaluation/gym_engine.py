@@ -1,0 +1,76 @@
+"""The reference engine: MO-Gymnasium's own ``env.step``, one policy and one step at a time."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..envs import make_env
+from ..policies import PolicySpec
+from ..seeding import action_generator, episode_reset_seed
+from . import DIVERGED_RETURN, Evaluation, EvaluationSettings
+
+# MuJoCo warnings that mean the simulation became unstable (it then resets itself silently).
+_INSTABILITY_WARNINGS = ("mjWARN_BADQACC", "mjWARN_BADQPOS", "mjWARN_BADQVEL")
+
+
+def instability_count(env) -> int:
+    """Number of MuJoCo instability warnings raised so far (0 for non-MuJoCo envs)."""
+    data = getattr(env.unwrapped, "data", None)
+    if data is None or not hasattr(data, "warning"):
+        return 0
+    import mujoco
+
+    return sum(int(data.warning[getattr(mujoco.mjtWarning, w)].number) for w in _INSTABILITY_WARNINGS)
+
+
+def run_episode(env, spec: PolicySpec, layers, reset_seed: int, rng, gamma: float):
+    """One episode: returns (vector return, steps, diverged)."""
+    obs, _ = env.reset(seed=reset_seed)
+    warnings_before = instability_count(env)
+    total = None
+    discount, steps = 1.0, 0
+    while True:
+        logits = spec.logits(layers, np.ravel(obs))
+        action = spec.actions(logits, rng.random() if spec.action_type == "discrete" else None)
+        if spec.action_type == "discrete":
+            action = int(action)
+        obs, reward, terminated, truncated, _ = env.step(action)
+        steps += 1
+        reward = np.asarray(reward, dtype=np.float64)
+        if total is None:
+            total = np.zeros_like(reward)
+        if (
+            not np.all(np.isfinite(reward))
+            or not np.all(np.isfinite(obs))
+            or instability_count(env) > warnings_before
+        ):
+            return np.full_like(total, DIVERGED_RETURN), steps, True
+        total += discount * reward
+        discount *= gamma
+        if terminated or truncated:
+            return total, steps, False
+
+
+def evaluate(settings: EvaluationSettings, weights: np.ndarray, seed: int) -> Evaluation:
+    """Evaluate each policy on ``settings.episodes`` seeded episodes, sequentially."""
+    env = make_env(settings.env_id, settings.max_episode_steps)
+    try:
+        spec = PolicySpec.from_spaces(
+            env.observation_space, env.action_space, settings.hidden, settings.activation
+        )
+        n_objectives = int(np.prod(env.unwrapped.reward_space.shape))
+        returns = np.empty((len(weights), settings.episodes, n_objectives))
+        steps = diverged = 0
+        for i, theta in enumerate(weights):
+            layers = spec.unflatten(theta)
+            for j in range(settings.episodes):
+                rng = action_generator(seed, j)
+                ret, n, bad = run_episode(
+                    env, spec, layers, episode_reset_seed(seed, j), rng, settings.gamma
+                )
+                returns[i, j] = ret
+                steps += n
+                diverged += bad
+        return Evaluation(returns=returns, steps=steps, diverged=diverged)
+    finally:
+        env.close()
