@@ -46,9 +46,6 @@ def check_env_id(env_id: str) -> None:
         close = [k for k in gym.registry if env_id.split("-v")[0] in k][:5]
         hint = f" (did you mean: {', '.join(close)}?)" if close else ""
         raise UserError(f"unknown environment id {env_id!r}{hint}")
-    spec = gym.registry[env_id]
-    if "mo_gymnasium" not in str(spec.entry_point):
-        raise UserError(f"{env_id!r} is not a multi-objective (MO-Gymnasium) environment")
 
 
 def make_env(env_id: str, max_episode_steps: int | None = None, **kwargs) -> gym.Env:
@@ -77,7 +74,9 @@ def describe(env_id: str) -> tuple[gym.Space, gym.Space, int]:
     """Observation space, action space and number of objectives of ``env_id``."""
     env = make_env(env_id)
     try:
-        reward_space = env.unwrapped.reward_space
+        reward_space = getattr(env.unwrapped, "reward_space", None)
+        if reward_space is None:
+            raise UserError(f"{env_id!r} is not a multi-objective environment (no reward_space)")
         n_objectives = int(np.prod(reward_space.shape))
         return env.observation_space, env.action_space, n_objectives
     finally:

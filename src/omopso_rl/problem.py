@@ -36,7 +36,7 @@ class MORLProblem(Problem):
             observation_space, action_space, settings.hidden, settings.activation
         )
         self.objective_names = objective_names(settings.env_id, n_objectives)
-        self.bounds = (low, high)
+        self.weight_bounds = (low, high)
         self.seed = int(seed)
         self.n_calls = 0
         self.n_evaluations = 0

@@ -1,0 +1,32 @@
+# Two entry points for a fresh machine: `make demo` (the main job) and `make test`.
+PYTHON ?= python3
+VENV := .venv
+BIN := $(VENV)/bin
+STAMP := $(VENV)/.installed
+
+.PHONY: demo test install lint clean
+
+$(STAMP): pyproject.toml constraints.txt
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip
+	$(BIN)/python -m pip install --quiet -c constraints.txt -e ".[ray,dev]"
+	touch $(STAMP)
+
+install: $(STAMP)
+
+## The main job: the quick study, then its report (results/quick, results/quick-report).
+demo: $(STAMP)
+	$(BIN)/omopso-rl study studies/quick.toml --out results/quick
+	$(BIN)/omopso-rl report results/quick --out results/quick-report --force
+	@echo "report: results/quick-report/index.html"
+
+## The test suite.
+test: $(STAMP)
+	$(BIN)/python -m pytest -q
+
+lint: $(STAMP)
+	$(BIN)/ruff check src tests benchmarks
+	$(BIN)/ruff format --check src tests benchmarks
+
+clean:
+	rm -rf $(VENV) results

@@ -1,0 +1,43 @@
+"""Algorithms by name: the CLI, the study runner and the tests all iterate over this table."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from importlib import import_module
+
+from pymoo.core.algorithm import Algorithm
+
+from ..errors import UserError
+
+# name -> (display name, "module:factory"); a factory takes (pop_size, n_obj, **options).
+ALGORITHMS: dict[str, tuple[str, str]] = {
+    "omopso": ("OMOPSO-RL", "omopso_rl.algorithms.omopso:make_omopso"),
+    "nsga2": ("NSGA-II", "omopso_rl.algorithms.baselines:make_nsga2"),
+    "nsga3": ("NSGA-III", "omopso_rl.algorithms.baselines:make_nsga3"),
+    "moead": ("MOEA/D", "omopso_rl.algorithms.baselines:make_moead"),
+    "smsemoa": ("SMS-EMOA", "omopso_rl.algorithms.baselines:make_smsemoa"),
+}
+
+
+def display_name(name: str) -> str:
+    """The name used in tables and figures (e.g. ``NSGA-II``)."""
+    return ALGORITHMS[name][0] if name in ALGORITHMS else name
+
+
+def check_algorithm(name: str) -> None:
+    if name not in ALGORITHMS:
+        raise UserError(f"unknown algorithm {name!r}; choose one of {', '.join(ALGORITHMS)}")
+
+
+def _factory(name: str) -> Callable[..., Algorithm]:
+    module, attribute = ALGORITHMS[name][1].split(":")
+    return getattr(import_module(module), attribute)
+
+
+def make_algorithm(name: str, pop_size: int, n_obj: int, options: dict | None = None) -> Algorithm:
+    """A fresh pymoo Algorithm ``name`` with population ``pop_size`` for ``n_obj`` objectives."""
+    check_algorithm(name)
+    try:
+        return _factory(name)(pop_size, n_obj, **(options or {}))
+    except TypeError as error:
+        raise UserError(f"bad option for algorithm {name!r}: {error}") from None

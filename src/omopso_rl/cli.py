@@ -1,0 +1,47 @@
+"""The ``omopso-rl`` command: one sub-command per module of :mod:`omopso_rl.commands`."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from importlib import import_module
+
+from . import __version__
+from .errors import UserError
+
+COMMANDS = ("run", "evaluate", "study", "report", "stats")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="omopso-rl",
+        description="Multi-objective RL by particle swarm (OMOPSO-RL) and evolutionary search.",
+    )
+    parser.add_argument("--version", action="version", version=f"omopso-rl {__version__}")
+    subparsers = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+    for name in COMMANDS:
+        try:
+            module = import_module(f"omopso_rl.commands.{name}")
+        except ModuleNotFoundError as error:
+            if error.name == f"omopso_rl.commands.{name}":
+                continue
+            raise
+        module.add_parser(subparsers)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.handler(args) or 0)
+    except UserError as error:
+        print(f"omopso-rl: error: {error}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("omopso-rl: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,212 @@
+"""Writing and reading run folders (format: docs/run-folder.md).
+
+A folder is written whole or not at all: it is built under a temporary name beside its
+destination and renamed into place once every file is written.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import shutil
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .errors import UserError
+from .policies import PolicySpec
+
+RUN_FILES = (
+    "config.json",
+    "front.csv",
+    "policies.npz",
+    "history.csv",
+    "history_fronts.csv",
+)
+HISTORY_COLUMNS = (
+    "generation",
+    "evaluations",
+    "episodes",
+    "steps",
+    "diverged",
+    "wall_time_s",
+    "front_size",
+)
+PARTIAL_MARK = ".partial-"
+
+
+@dataclass
+class RunRecord:
+    """A run as it lies on disk (or as it is about to be written)."""
+
+    config: dict
+    objective_names: list[str]
+    front: np.ndarray  # (k, m) reward units
+    weights: np.ndarray  # (k, n_var)
+    policy: PolicySpec
+    history: dict[str, np.ndarray]  # columns of history.csv
+    history_fronts: dict[int, np.ndarray] = field(default_factory=dict)  # generation -> (k_g, m)
+    path: Path | None = None
+
+    @property
+    def env_id(self) -> str:
+        return self.config["env_id"]
+
+    @property
+    def algorithm(self) -> str:
+        return self.config["algorithm"]
+
+    @property
+    def trial(self) -> int | None:
+        return self.config.get("trial")
+
+
+def _write_csv(path: Path, header: list[str], rows) -> None:
+    with open(path, "w", newline="") as handle:
+        writer = csv.writer(handle)
+        writer.writerow(header)
+        writer.writerows(rows)
+
+
+def _fmt(values) -> list[str]:
+    return [repr(float(v)) for v in values]
+
+
+def write_run(path: str | Path, record: RunRecord, force: bool = False) -> Path:
+    """Write ``record`` as a run folder at ``path``, atomically.
+
+    An existing folder is refused unless ``force``; with ``force`` it is replaced only once the
+    new folder is complete.
+    """
+    from .plots import plot_front
+
+    path = Path(path)
+    if path.exists() and not force:
+        raise UserError(f"{path} already exists; choose another --out or pass --force")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    partial = Path(tempfile.mkdtemp(prefix=f".{path.name}{PARTIAL_MARK}", dir=path.parent))
+    try:
+        names = list(record.objective_names)
+        (partial / "config.json").write_text(json.dumps(record.config, indent=2) + "\n")
+        _write_csv(partial / "front.csv", names, (_fmt(r) for r in record.front))
+        spec = record.policy
+        np.savez(
+            partial / "policies.npz",
+            weights=np.asarray(record.weights, dtype=np.float64),
+            objectives=np.asarray(record.front, dtype=np.float64),
+            obs_dim=spec.obs_dim,
+            action_type=spec.action_type,
+            action_dim=spec.action_dim,
+            hidden=np.asarray(spec.hidden, dtype=np.int64),
+            activation=spec.activation,
+            action_low=np.asarray(spec.action_low, dtype=np.float64),
+            action_high=np.asarray(spec.action_high, dtype=np.float64),
+            env_id=record.config["env_id"],
+        )
+        columns = [record.history[c] for c in HISTORY_COLUMNS]
+        _write_csv(
+            partial / "history.csv",
+            list(HISTORY_COLUMNS),
+            (
+                [int(g), int(e), int(p), int(s), int(d), repr(float(t)), int(k)]
+                for g, e, p, s, d, t, k in zip(*columns)
+            ),
+        )
+        _write_csv(
+            partial / "history_fronts.csv",
+            ["generation", *names],
+            ([int(g), *_fmt(row)] for g, front in record.history_fronts.items() for row in front),
+        )
+        title = f"{record.config['algorithm']} on {record.config['env_id']}"
+        plot_front(record.front, names, partial / "front.png", title=title)
+        for child in partial.iterdir():
+            with open(child, "rb") as handle:
+                os.fsync(handle.fileno())
+        if path.exists():
+            old = path.with_name(f".{path.name}.replaced")
+            shutil.rmtree(old, ignore_errors=True)
+            path.rename(old)
+            partial.rename(path)
+            shutil.rmtree(old, ignore_errors=True)
+        else:
+            partial.rename(path)
+    except BaseException:
+        shutil.rmtree(partial, ignore_errors=True)
+        raise
+    return path
+
+
+def _read_csv(path: Path) -> tuple[list[str], np.ndarray]:
+    with open(path, newline="") as handle:
+        rows = list(csv.reader(handle))
+    if not rows:
+        raise ValueError(f"{path.name} is empty")
+    header, body = rows[0], rows[1:]
+    data = np.array([[float(v) for v in row] for row in body], dtype=np.float64)
+    return header, data.reshape(len(body), len(header))
+
+
+def load_run(path: str | Path) -> RunRecord:
+    """Read and check a run folder; a missing or corrupt one raises a one-line UserError."""
+    path = Path(path)
+    if not path.is_dir():
+        raise UserError(f"{path} is not a run folder (no such directory)")
+    missing = [name for name in RUN_FILES if not (path / name).is_file()]
+    if missing:
+        raise UserError(f"{path} is not a complete run folder (missing {', '.join(missing)})")
+    try:
+        config = json.loads((path / "config.json").read_text())
+        names, front = _read_csv(path / "front.csv")
+        with np.load(path / "policies.npz", allow_pickle=False) as npz:
+            weights = npz["weights"]
+            policy = PolicySpec.from_dict({k: npz[k].tolist() for k in npz.files if k != "weights"})
+        header, table = _read_csv(path / "history.csv")
+        history = {
+            name: table[:, i] if name == "wall_time_s" else table[:, i].astype(np.int64)
+            for i, name in enumerate(header)
+        }
+        fronts_header, fronts_table = _read_csv(path / "history_fronts.csv")
+        generations = fronts_table[:, 0].astype(int)
+        history_fronts = {
+            int(g): fronts_table[generations == g, 1:] for g in np.unique(generations)
+        }
+        if list(header) != list(HISTORY_COLUMNS) or fronts_header[1:] != names:
+            raise ValueError("unexpected columns")
+        if len(weights) != len(front) or weights.shape[1] != policy.n_weights:
+            raise ValueError("policies.npz does not match front.csv")
+        for key in ("env_id", "algorithm", "seed"):
+            if key not in config:
+                raise ValueError(f"config.json has no {key!r}")
+    except UserError:
+        raise
+    except Exception as error:  # any parse failure means a corrupt folder
+        raise UserError(f"{path} is a corrupt run folder: {error}") from None
+    return RunRecord(
+        config=config,
+        objective_names=names,
+        front=front,
+        weights=weights,
+        policy=policy,
+        history=history,
+        history_fronts=history_fronts,
+        path=path,
+    )
+
+
+def is_partial(path: Path) -> bool:
+    """Whether ``path`` is a temporary folder of a run that was cut off."""
+    return path.name.startswith(".") and PARTIAL_MARK in path.name
+
+
+def find_runs(root: str | Path) -> list[Path]:
+    """Every complete run folder under ``root`` (those holding a config.json), sorted."""
+    root = Path(root)
+    found = []
+    for config in sorted(root.rglob("config.json")):
+        folder = config.parent
+        if not any(is_partial(p) for p in [folder, *folder.parents]) and folder != root.parent:
+            found.append(folder)
+    return found

@@ -1,0 +1,149 @@
+"""One run: an algorithm on a MORL problem, recorded generation by generation.
+
+This module computes and returns a :class:`~omopso_rl.runfolder.RunRecord`; writing it is
+left to the caller (``runfolder.write_run``), so that a study's workers (local or on a Ray
+cluster) send results back to the one process that writes them.
+
+The front of a run, at every generation and for every algorithm alike, is the non-dominated
+subset of the algorithm's own answer (``algorithm.opt``): the ε-archive for OMOPSO-RL, the
+non-dominated members of the current population for the pymoo MOEAs.
+"""
+
+from __future__ import annotations
+
+import platform
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field
+from importlib.metadata import PackageNotFoundError, version
+
+import numpy as np
+from pymoo.util.nds.non_dominated_sorting import find_non_dominated
+
+from .algorithms.registry import check_algorithm, make_algorithm
+from .errors import UserError
+from .evaluation import DEFAULT_ENGINE
+from .problem import make_problem
+from .runfolder import HISTORY_COLUMNS, RunRecord
+from .seeding import derive_seed
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """Everything that defines a run; the paper's settings are the defaults."""
+
+    env_id: str
+    algorithm: str = "omopso"
+    pop_size: int = 20
+    generations: int = 100  # iterations after the initial population (the paper's g_max)
+    episodes: int = 5
+    seed: int = 0
+    max_episode_steps: int | None = None
+    hidden: tuple[int, ...] = (4, 4, 4)
+    activation: str = "tanh"
+    bounds: tuple[float, float] = (-1.0, 1.0)
+    gamma: float = 1.0
+    engine: str | None = None
+    workers: int = 1
+    algorithm_options: dict = field(default_factory=dict)
+    trial: int | None = None
+
+    def check(self) -> None:
+        """Raise a one-line UserError for any setting out of range."""
+        check_algorithm(self.algorithm)
+        if self.pop_size < 2:
+            raise UserError(f"pop_size must be at least 2, got {self.pop_size}")
+        if self.generations < 0:
+            raise UserError(f"generations must be at least 0, got {self.generations}")
+        if self.episodes < 1:
+            raise UserError(f"episodes must be at least 1, got {self.episodes}")
+
+
+def package_versions() -> dict[str, str]:
+    """Versions of the packages that decide a run's results."""
+    versions = {"python": platform.python_version()}
+    for name in ("omopso-rl", "mujoco", "gymnasium", "mo-gymnasium", "pymoo", "numpy"):
+        try:
+            versions[name] = version(name)
+        except PackageNotFoundError:
+            versions[name] = "unknown"
+    return versions
+
+
+def front_of(F: np.ndarray, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The non-dominated rows of minimised objectives ``F`` and their ``X`` (pymoo order)."""
+    if len(F) == 0:
+        return F, X
+    keep = find_non_dominated(F)
+    return F[keep], X[keep]
+
+
+Progress = Callable[[dict], None]
+
+
+def run(spec: RunSpec, progress: Progress | None = None) -> RunRecord:
+    """Run ``spec`` and return its record (final front, policies, history)."""
+    spec.check()
+    problem = make_problem(
+        spec.env_id,
+        hidden=spec.hidden,
+        episodes=spec.episodes,
+        bounds=spec.bounds,
+        seed=derive_seed(spec.seed, "evaluation"),
+        engine=spec.engine,
+        workers=spec.workers,
+        max_episode_steps=spec.max_episode_steps,
+        activation=spec.activation,
+        gamma=spec.gamma,
+    )
+    algorithm = make_algorithm(
+        spec.algorithm, spec.pop_size, problem.n_obj, dict(spec.algorithm_options)
+    )
+    algorithm.setup(
+        problem,
+        termination=("n_gen", spec.generations + 1),
+        seed=derive_seed(spec.seed, "algorithm"),
+        verbose=False,
+    )
+    history = {name: [] for name in HISTORY_COLUMNS}
+    history_fronts: dict[int, np.ndarray] = {}
+    start = time.perf_counter()
+    generation = 0
+    F = X = np.empty((0, 0))
+    while algorithm.has_next():
+        algorithm.next()
+        opt = algorithm.opt
+        F, X = front_of(opt.get("F"), opt.get("X"))
+        counts = problem.counts()
+        row = {
+            "generation": generation,
+            **{k: counts[k] for k in ("evaluations", "episodes", "steps", "diverged")},
+            "wall_time_s": time.perf_counter() - start,
+            "front_size": len(F),
+        }
+        for name in HISTORY_COLUMNS:
+            history[name].append(row[name])
+        history_fronts[generation] = -F
+        if progress is not None:
+            progress(row)
+        generation += 1
+    engine = spec.engine or DEFAULT_ENGINE
+    config = {
+        **asdict(spec),
+        "engine": engine,
+        "hidden": list(spec.hidden),
+        "bounds": list(spec.bounds),
+        "objective_names": problem.objective_names,
+        "n_var": problem.n_var,
+        "policy": problem.policy_spec.to_dict(),
+        "versions": package_versions(),
+    }
+    return RunRecord(
+        config=config,
+        objective_names=problem.objective_names,
+        front=-F,
+        weights=X,
+        policy=problem.policy_spec,
+        history={k: np.asarray(v) for k, v in history.items()},
+        history_fronts=history_fronts,
+    )
