@@ -65,7 +65,9 @@ def test_existing_run_folder_is_never_overwritten_silently(tmp_path):
     out = tmp_path / "run"
     omopso_rl("run", "--env", "mo-swimmer-v5", "--out", out, *TINY)
     before = (out / "front.csv").read_text()
-    result = omopso_rl("run", "--env", "mo-swimmer-v5", "--seed", 9, "--out", out, *TINY, check=False)
+    result = omopso_rl(
+        "run", "--env", "mo-swimmer-v5", "--seed", 9, "--out", out, *TINY, check=False
+    )
     assert result.returncode == 2 and "already exists" in result.stderr
     assert (out / "front.csv").read_text() == before
     omopso_rl("run", "--env", "mo-swimmer-v5", "--seed", 9, "--out", out, "--force", *TINY)

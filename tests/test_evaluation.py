@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from omopso_rl.evaluation import DEFAULT_ENGINE, DIVERGED_RETURN, ENGINES, evaluate_policies
 from omopso_rl.envs import describe
 from omopso_rl.errors import UserError
+from omopso_rl.evaluation import DEFAULT_ENGINE, DIVERGED_RETURN, ENGINES, evaluate_policies
 from omopso_rl.policies import PolicySpec
 from omopso_rl.problem import make_problem
 from omopso_rl.seeding import action_generator
@@ -21,8 +21,9 @@ def zero_weights(env_id, n=2):
 @pytest.mark.parametrize("engine", ENGINE_NAMES)
 def test_truncated_episode_return_is_exact(engine):
     # zero weights: action = midpoint of [-2, 4] = 1; the time limit truncates at 5 steps
-    r = evaluate_policies("stub-continuous-v0", zero_weights("stub-continuous-v0"), episodes=3,
-                          seed=7, engine=engine)
+    r = evaluate_policies(
+        "stub-continuous-v0", zero_weights("stub-continuous-v0"), episodes=3, seed=7, engine=engine
+    )
     np.testing.assert_allclose(r, [[5.0, 5.0], [5.0, 5.0]])
 
 
@@ -50,8 +51,13 @@ def test_discrete_actions_use_the_seeded_stream(engine):
     expected = np.mean(
         [np.floor(3 * action_generator(seed, j).random(5)).sum() for j in range(episodes)]
     )
-    r = evaluate_policies("stub-discrete-v0", zero_weights("stub-discrete-v0", 3),
-                          episodes=episodes, seed=seed, engine=engine)
+    r = evaluate_policies(
+        "stub-discrete-v0",
+        zero_weights("stub-discrete-v0", 3),
+        episodes=episodes,
+        seed=seed,
+        engine=engine,
+    )
     np.testing.assert_allclose(r, np.tile([5.0, expected], (3, 1)))
 
 

@@ -12,8 +12,15 @@ from .errors import UserError
 COMMANDS = ("run", "evaluate", "study", "report", "stats")
 
 
+class OneLineParser(argparse.ArgumentParser):
+    """An ArgumentParser whose errors are one line (the usage is in ``--help``)."""
+
+    def error(self, message: str):
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = OneLineParser(
         prog="omopso-rl",
         description="Multi-objective RL by particle swarm (OMOPSO-RL) and evolutionary search.",
     )

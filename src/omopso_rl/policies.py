@@ -53,7 +53,9 @@ class PolicySpec:
 
     def __post_init__(self) -> None:
         if self.action_type not in ("discrete", "continuous"):
-            raise UserError(f"action_type must be 'discrete' or 'continuous', not {self.action_type!r}")
+            raise UserError(
+                f"action_type must be 'discrete' or 'continuous', not {self.action_type!r}"
+            )
         if self.activation not in ACTIVATIONS:
             raise UserError(
                 f"unknown activation {self.activation!r}; choose one of {', '.join(ACTIVATIONS)}"
@@ -90,7 +92,9 @@ class PolicySpec:
     def n_weights(self) -> int:
         """Length of the flat weight vector."""
         sizes = self.layer_sizes
-        return sum((fan_in + 1) * fan_out for fan_in, fan_out in zip(sizes[:-1], sizes[1:]))
+        return sum(
+            (fan_in + 1) * fan_out for fan_in, fan_out in zip(sizes[:-1], sizes[1:], strict=True)
+        )
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -121,7 +125,7 @@ class PolicySpec:
         batch = weights.shape[:-1]
         layers, start = [], 0
         sizes = self.layer_sizes
-        for fan_in, fan_out in zip(sizes[:-1], sizes[1:]):
+        for fan_in, fan_out in zip(sizes[:-1], sizes[1:], strict=True):
             w = weights[..., start : start + fan_in * fan_out].reshape(*batch, fan_in, fan_out)
             start += fan_in * fan_out
             b = weights[..., start : start + fan_out]

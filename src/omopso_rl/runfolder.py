@@ -112,7 +112,7 @@ def write_run(path: str | Path, record: RunRecord, force: bool = False) -> Path:
             list(HISTORY_COLUMNS),
             (
                 [int(g), int(e), int(p), int(s), int(d), repr(float(t)), int(k)]
-                for g, e, p, s, d, t, k in zip(*columns)
+                for g, e, p, s, d, t, k in zip(*columns, strict=True)
             ),
         )
         _write_csv(

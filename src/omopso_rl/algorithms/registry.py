@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import inspect
 from collections.abc import Callable
 from importlib import import_module
 
@@ -11,12 +12,36 @@ from ..errors import UserError
 
 # name -> (display name, "module:factory"); a factory takes (pop_size, n_obj, **options).
 ALGORITHMS: dict[str, tuple[str, str]] = {
-    "omopso": ("OMOPSO-RL", "omopso_rl.algorithms.omopso:make_omopso"),
+    "omopso": ("OMOPSO-RL", "omopso_rl.algorithms.registry:make_omopso"),
     "nsga2": ("NSGA-II", "omopso_rl.algorithms.baselines:make_nsga2"),
     "nsga3": ("NSGA-III", "omopso_rl.algorithms.baselines:make_nsga3"),
     "moead": ("MOEA/D", "omopso_rl.algorithms.baselines:make_moead"),
     "smsemoa": ("SMS-EMOA", "omopso_rl.algorithms.baselines:make_smsemoa"),
 }
+
+
+def make_omopso(pop_size: int, n_obj: int, **options) -> Algorithm:
+    """OMOPSO-RL with the paper's parameters unless ``options`` says otherwise."""
+    from .omopso import OMOPSO
+
+    check_options("omopso", OMOPSO.__init__, options, exclude=("self", "pop_size", "output"))
+    return OMOPSO(pop_size=pop_size, **options)
+
+
+def check_options(name: str, function: Callable, options: dict, exclude=()) -> None:
+    """Refuse any key of ``options`` that is not a named parameter of ``function``."""
+    parameters = inspect.signature(function).parameters
+    known = {
+        key
+        for key, p in parameters.items()
+        if p.kind not in (p.VAR_KEYWORD, p.VAR_POSITIONAL) and key not in exclude
+    }
+    unknown = sorted(set(options) - known)
+    if unknown:
+        raise UserError(
+            f"unknown option {', '.join(map(repr, unknown))} for algorithm {name!r}; "
+            f"known: {', '.join(sorted(known))}"
+        )
 
 
 def display_name(name: str) -> str:

@@ -4,10 +4,16 @@ from __future__ import annotations
 
 import argparse
 import sys
-import time
 
-from .common import add_engine_options, float_pair, int_tuple, key_value, non_negative_int
-from .common import positive_int, unit_float
+from .common import (
+    add_engine_options,
+    float_pair,
+    int_tuple,
+    key_value,
+    non_negative_int,
+    positive_int,
+    unit_float,
+)
 
 
 def add_parser(subparsers) -> None:
@@ -94,19 +100,22 @@ class _progress_bar:
     """A tqdm bar over generations showing evaluations, steps and front size."""
 
     def __init__(self, total: int) -> None:
-        from tqdm import tqdm
-
-        self.bar = tqdm(total=total, unit="gen", file=sys.stderr, dynamic_ncols=True)
-        self.start = time.perf_counter()
+        self.total = total
+        self.bar = None
 
     def __call__(self, row: dict) -> None:
+        if self.bar is None:  # created on the first generation, after all checks passed
+            from tqdm import tqdm
+
+            self.bar = tqdm(total=self.total, unit="gen", file=sys.stderr, dynamic_ncols=True)
         self.bar.set_postfix(
-            evals=row["evaluations"],
-            steps=row["steps"],
+            evals=f"{row['evaluations']:,}",
+            steps=f"{row['steps']:,}",
             front=row["front_size"],
             refresh=False,
         )
         self.bar.update(1)
 
     def close(self) -> None:
-        self.bar.close()
+        if self.bar is not None:
+            self.bar.close()

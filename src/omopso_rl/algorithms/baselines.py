@@ -1,0 +1,131 @@
+"""The four pymoo MOEAs of the comparison: NSGA-II, NSGA-III, MOEA/D and SMS-EMOA.
+
+Each factory takes ``(pop_size, n_obj, **options)`` like OMOPSO-RL's, so that every algorithm
+shares the network, the weight bounds, the population size, the generations and the episodes
+(all set by the problem and the runner). pymoo's defaults are kept except where noted:
+
+- NSGA-III and MOEA/D get ``reference_directions(n_obj, pop_size)``: exactly ``pop_size``
+  directions, so that both keep a population of ``pop_size``;
+- MOEA/D's neighbourhood is ``min(20, pop_size)`` (pymoo's 20, capped at the population), and
+  one call of ``next()`` runs a whole generation (pymoo's MOEA/D evaluates one offspring per
+  call, which would otherwise make every offspring a "generation" for the runner).
+
+``options`` (a study's ``[algorithm_options.<name>]``) may set only the few scalars in ``OPTIONS``.
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+from math import comb
+
+import numpy as np
+from pymoo.algorithms.moo.moead import MOEAD
+from pymoo.algorithms.moo.nsga2 import NSGA2
+from pymoo.algorithms.moo.nsga3 import NSGA3
+from pymoo.algorithms.moo.sms import SMSEMOA
+from pymoo.core.algorithm import Algorithm
+from pymoo.util.ref_dirs import get_reference_directions
+
+from ..errors import UserError
+
+# Seed of the Riesz s-energy directions: a constant, so that every run of a study shares them.
+REFERENCE_DIRECTIONS_SEED = 1
+MOEAD_NEIGHBOURS = 20
+
+# The options a study may set, per algorithm, and their types. Everything else (operators,
+# offspring per generation, reference directions) stays fixed so that budgets stay equal.
+OPTIONS: dict[str, dict[str, type]] = {
+    "nsga2": {"eliminate_duplicates": bool},
+    "nsga3": {"eliminate_duplicates": bool},
+    "moead": {"n_neighbors": int, "prob_neighbor_mating": float},
+    "smsemoa": {"eliminate_duplicates": bool, "normalize": bool},
+}
+
+
+def das_dennis_partitions(n_obj: int, n_points: int) -> int | None:
+    """The number of partitions ``p`` whose Das-Dennis lattice has exactly ``n_points`` points."""
+    p = 0
+    while comb(p + n_obj - 1, n_obj - 1) < n_points:
+        p += 1
+    return p if comb(p + n_obj - 1, n_obj - 1) == n_points else None
+
+
+@lru_cache(maxsize=16)
+def _reference_directions(n_obj: int, n_points: int) -> np.ndarray:
+    partitions = das_dennis_partitions(n_obj, n_points)
+    if partitions is not None:
+        return get_reference_directions("das-dennis", n_obj, n_partitions=partitions)
+    return get_reference_directions("energy", n_obj, n_points, seed=REFERENCE_DIRECTIONS_SEED)
+
+
+def reference_directions(n_obj: int, n_points: int) -> np.ndarray:
+    """Exactly ``n_points`` weight vectors on the unit simplex of ``n_obj`` objectives.
+
+    The Das-Dennis lattice where one has exactly ``n_points`` points (always for 2 objectives;
+    e.g. 4 objectives and 20 points), otherwise Riesz s-energy points with a fixed seed.
+    """
+    if n_obj < 2:
+        raise UserError(f"reference directions need at least 2 objectives, got {n_obj}")
+    if n_points < 1:
+        raise UserError(f"the number of reference directions must be positive, got {n_points}")
+    return _reference_directions(int(n_obj), int(n_points)).copy()
+
+
+def check_options(name: str, options: dict) -> dict:
+    """``options`` if each is a known option of algorithm ``name`` with a value of its type."""
+    known = OPTIONS[name]
+    for key, value in options.items():
+        if key not in known:
+            choices = ", ".join(sorted(known)) or "none"
+            raise UserError(f"unknown option {key!r} for {name}; choose from: {choices}")
+        kind = known[key]
+        is_number = isinstance(value, (int, float)) and not isinstance(value, bool)
+        fits = isinstance(value, bool) if kind is bool else is_number
+        if kind is int:
+            fits = fits and isinstance(value, int)
+        if not fits:
+            raise UserError(f"option {key!r} for {name} must be a {kind.__name__}, got {value!r}")
+    return dict(options)
+
+
+def make_nsga2(pop_size: int, n_obj: int, **options) -> Algorithm:
+    """NSGA-II with pymoo's defaults (SBX, polynomial mutation, crowding distance)."""
+    options = check_options("nsga2", options)
+    return NSGA2(pop_size=pop_size, **options)
+
+
+def make_nsga3(pop_size: int, n_obj: int, **options) -> Algorithm:
+    """NSGA-III with ``pop_size`` reference directions and a population of ``pop_size``."""
+    options = check_options("nsga3", options)
+    return NSGA3(ref_dirs=reference_directions(n_obj, pop_size), pop_size=pop_size, **options)
+
+
+class GenerationwiseMOEAD(MOEAD):
+    """pymoo's MOEA/D whose ``next()`` runs one whole generation (``pop_size`` offspring).
+
+    The search is pymoo's, offspring by offspring; only the unit of ``next()`` changes, so that
+    the runner records one history row per generation as it does for the other algorithms.
+    """
+
+    def next(self) -> None:
+        if not self.is_initialized:
+            super().next()
+            return
+        generation = self.n_iter
+        while self.n_iter == generation and not self.termination.has_terminated():
+            super().next()
+
+
+def make_moead(pop_size: int, n_obj: int, **options) -> Algorithm:
+    """MOEA/D (pymoo's decomposition: Tchebycheff for 2 objectives, PBI beyond)."""
+    options = check_options("moead", options)
+    options.setdefault("n_neighbors", min(MOEAD_NEIGHBOURS, pop_size))
+    if not 2 <= options["n_neighbors"] <= pop_size:
+        raise UserError(f"n_neighbors must lie in [2, {pop_size}], got {options['n_neighbors']}")
+    return GenerationwiseMOEAD(ref_dirs=reference_directions(n_obj, pop_size), **options)
+
+
+def make_smsemoa(pop_size: int, n_obj: int, **options) -> Algorithm:
+    """SMS-EMOA with pymoo's defaults (``pop_size`` offspring per generation)."""
+    options = check_options("smsemoa", options)
+    return SMSEMOA(pop_size=pop_size, **options)

@@ -1,0 +1,49 @@
+"""``omopso-rl report``: the report of a study (tables, statistics, figures, index.html)."""
+
+from __future__ import annotations
+
+import argparse
+
+
+def add_parser(subparsers) -> None:
+    parser = subparsers.add_parser(
+        "report",
+        help="indicators, Table 1, ranks and tests, figures and index.html of a study",
+        description="Read every complete run folder under RESULTS_DIR and write the reference "
+        "fronts, indicators.csv, the paper's Table 1 (Markdown, LaTeX, CSV), average ranks, "
+        "Friedman and Nemenyi tests, figures (PNG and SVG), summary.json and index.html "
+        "(see docs/report.md). Corrupt run folders are skipped with a warning.",
+    )
+    parser.add_argument("results_dir", metavar="RESULTS_DIR", help="a study's output folder")
+    parser.add_argument(
+        "--out", default=None, help="report folder to write (default: RESULTS_DIR/report)"
+    )
+    parser.add_argument(
+        "--x-axis",
+        choices=("generation", "evaluations"),
+        default="generation",
+        help="x axis of the indicator evolution figures (default: generation)",
+    )
+    parser.add_argument(
+        "--force", action="store_true", help="write into an existing, non-empty report folder"
+    )
+    parser.set_defaults(handler=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from ..errors import UserError
+    from ..report import build_report
+
+    results = Path(args.results_dir)
+    out = Path(args.out) if args.out else results / "report"
+    if out.exists() and not out.is_dir():
+        raise UserError(f"{out} exists and is not a folder")
+    if out.is_dir() and any(out.iterdir()) and not args.force:
+        raise UserError(f"{out} already exists; choose another --out or pass --force")
+    summary = build_report(results, out, x_axis=args.x_axis)
+    skipped = len(summary["skipped_runs"])
+    note = f", {skipped} skipped" if skipped else ""
+    print(f"report of {summary['n_runs']} runs{note}: {out / 'index.html'}")
+    return 0

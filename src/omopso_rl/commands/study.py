@@ -1,0 +1,103 @@
+"""``omopso-rl study``: every job of a study file, in parallel, resumable (docs/study.md)."""
+
+from __future__ import annotations
+
+import argparse
+import signal
+import sys
+
+from .common import non_negative_int, positive_int
+
+
+def _names(text: str) -> list[str]:
+    names = [name.strip() for name in text.split(",") if name.strip()]
+    if not names:
+        raise argparse.ArgumentTypeError(f"expected comma-separated names, got {text!r}")
+    return names
+
+
+def add_parser(subparsers) -> None:
+    from ..evaluation import ENGINES
+
+    parser = subparsers.add_parser(
+        "study",
+        help="run a whole comparison study (resumable)",
+        description="Run every (environment, algorithm, trial) job of STUDY.toml that has no "
+        "run folder under --out yet; the same command resumes a stopped study. Options "
+        "override the file.",
+    )
+    parser.add_argument("study_file", metavar="STUDY.toml", help="the study file")
+    parser.add_argument("--out", required=True, help="the study folder")
+    parser.add_argument("--envs", type=_names, help="comma-separated environment ids")
+    parser.add_argument("--algorithms", type=_names, help="comma-separated algorithm names")
+    parser.add_argument("--trials", type=positive_int, help="trials per environment and algorithm")
+    parser.add_argument(
+        "--generations", type=non_negative_int, help="iterations after the initial population"
+    )
+    parser.add_argument("--episodes", type=positive_int, help="episodes per evaluation")
+    parser.add_argument(
+        "--max-episode-steps", type=positive_int, help="cap every episode at N steps"
+    )
+    parser.add_argument("--engine", choices=sorted(ENGINES), help="evaluation engine")
+    parser.add_argument(
+        "--workers", type=positive_int, help="jobs run in parallel (default: all cores)"
+    )
+    parser.add_argument(
+        "--executor", choices=("local", "ray"), help="local process pool (default) or Ray"
+    )
+    parser.add_argument(
+        "--address", help="address of an existing Ray cluster (with --executor ray)"
+    )
+    parser.add_argument("--quiet", action="store_true", help="no progress bar")
+    parser.set_defaults(handler=run)
+
+
+def _raise_interrupt(signum, frame) -> None:
+    raise KeyboardInterrupt
+
+
+def run(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from ..study import BUDGETS_FILE, FAILURES_FILE, budget_table, load_study, run_study
+
+    overrides = {
+        "environments": args.envs,
+        "algorithms": args.algorithms,
+        "trials": args.trials,
+        "generations": args.generations,
+        "episodes": args.episodes,
+        "max_episode_steps": args.max_episode_steps,
+        "engine": args.engine,
+        "workers": args.workers,
+        "executor": args.executor,
+        "address": args.address,
+    }
+    study = load_study(args.study_file, overrides)
+    out = Path(args.out)
+    # SIGTERM stops the study as Ctrl-C does: workers are terminated, finished runs stay.
+    previous = signal.signal(signal.SIGTERM, _raise_interrupt)
+    try:
+        result = run_study(study, out, source=args.study_file, quiet=args.quiet)
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+    if not result.completed and not result.failures:
+        print(f"study {out} is complete: {result.total} runs, nothing to do")
+    else:
+        print(
+            f"study {out}: {result.already_done + len(result.completed)} of {result.total} runs "
+            f"done ({len(result.completed)} now), {len(result.failures)} failed"
+        )
+    if result.budgets:
+        print(budget_table(result.budgets))
+        print(f"budgets of every run: {out / BUDGETS_FILE}")
+    if result.failures:
+        for job, failure in result.failures:
+            print(f"failed: {job.label}: {failure.error}", file=sys.stderr)
+        print(
+            f"{len(result.failures)} job(s) failed (details in {out / FAILURES_FILE}); "
+            "run the same command again to retry them",
+            file=sys.stderr,
+        )
+        return 1
+    return 0

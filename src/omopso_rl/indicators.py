@@ -1,0 +1,124 @@
+"""Quality indicators of a front: normalised hypervolume (HV), IGD+ and GD+.
+
+Every input is in reward units, higher is better on each objective, as fronts are stored in run
+folders. The reference front of an environment is the non-dominated union of the fronts of every
+run (all algorithms and trials), as in the paper.
+
+- ``hv``: each objective mapped to [0, 1] with the reference front's ideal at 1 and its nadir at
+  0, points clipped to that box, hypervolume of this maximisation problem with reference point 0.
+  An objective on which ideal == nadir (no range) is mapped to 1 for every point, so that it does
+  not weigh in the volume. Higher is better; the reference front itself scores the most.
+- ``igd_plus``: mean over the reference points of the distance to the nearest point of the front,
+  counting only the components in which the reference point is better (Ishibuchi et al. 2015).
+- ``gd_plus``: mean over the front's points of the same distance to the nearest reference point.
+  IGD+ and GD+ are in reward units, lower is better, 0 for the reference front itself.
+
+Rows holding a non-finite value are left out; an empty front scores HV 0 and IGD+/GD+ NaN.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterable
+
+import moocore
+import numpy as np
+
+INDICATOR_NAMES: tuple[str, ...] = ("hv", "igd_plus", "gd_plus")
+HIGHER_IS_BETTER: dict[str, bool] = {"hv": True, "igd_plus": False, "gd_plus": False}
+
+
+def _as_points(points: np.ndarray, n_objectives: int | None = None) -> np.ndarray:
+    """A (k, m) float array without its non-finite rows."""
+    points = np.asarray(points, dtype=float)
+    if points.ndim == 1:
+        points = points.reshape(1, -1) if points.size else points.reshape(0, n_objectives or 0)
+    if n_objectives is not None and points.shape[1] != n_objectives:
+        raise ValueError(f"expected {n_objectives} objectives, got {points.shape[1]}")
+    return points[np.isfinite(points).all(axis=1)]
+
+
+def non_dominated(points: np.ndarray) -> np.ndarray:
+    """The non-dominated rows of ``points`` (maximisation), duplicates removed, sorted."""
+    points = _as_points(points)
+    if len(points) == 0:
+        return points
+    points = np.unique(points, axis=0)
+    return points[moocore.is_nondominated(points, maximise=True)]
+
+
+def reference_front(fronts: Iterable[np.ndarray]) -> np.ndarray:
+    """The non-dominated union of several fronts (maximisation)."""
+    fronts = [_as_points(f) for f in fronts]
+    fronts = [f for f in fronts if len(f)]
+    if not fronts:
+        raise ValueError("no points to build a reference front from")
+    return non_dominated(np.vstack(fronts))
+
+
+def normalisation_bounds(reference: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Ideal (best value of each objective) and nadir (worst) of the reference front."""
+    reference = _as_points(reference)
+    if len(reference) == 0:
+        raise ValueError("the reference front is empty")
+    return reference.max(axis=0), reference.min(axis=0)
+
+
+def normalise(points: np.ndarray, reference: np.ndarray) -> np.ndarray:
+    """Map each objective to [0, 1] (ideal -> 1, nadir -> 0) and clip; no range -> 1."""
+    ideal, nadir = normalisation_bounds(reference)
+    points = _as_points(points, len(ideal))
+    span = ideal - nadir
+    flat = span <= 0
+    scaled = (points - nadir) / np.where(flat, 1.0, span)
+    scaled[:, flat] = 1.0
+    return np.clip(scaled, 0.0, 1.0)
+
+
+def hypervolume(points: np.ndarray, reference: np.ndarray) -> float:
+    """Normalised hypervolume in [0, 1] (see the module docstring)."""
+    scaled = normalise(points, reference)
+    if len(scaled) == 0:
+        return 0.0
+    origin = np.zeros(scaled.shape[1])
+    return float(moocore.hypervolume(scaled, ref=origin, maximise=True))
+
+
+def igd_plus(points: np.ndarray, reference: np.ndarray) -> float:
+    """IGD+ of ``points`` against the reference front, in reward units."""
+    reference = _as_points(reference)
+    points = _as_points(points, reference.shape[1])
+    if len(points) == 0 or len(reference) == 0:
+        return float("nan")
+    return float(moocore.igd_plus(points, ref=reference, maximise=True))
+
+
+def gd_plus(points: np.ndarray, reference: np.ndarray) -> float:
+    """GD+ of ``points`` against the reference front, in reward units.
+
+    For a point ``a`` and a reference point ``z`` (maximisation) the distance is
+    ``|| max(z - a, 0) ||``: only the objectives in which ``a`` falls short of ``z`` count.
+    """
+    reference = _as_points(reference)
+    points = _as_points(points, reference.shape[1])
+    if len(points) == 0 or len(reference) == 0:
+        return float("nan")
+    # Squared distances of every (point, reference point) pair, summed objective by objective
+    # (a few objectives) so that no (k, r, m) array is built.
+    squared = np.zeros((len(points), len(reference)))
+    for j in range(points.shape[1]):
+        shortfall = np.subtract.outer(points[:, j], reference[:, j])
+        np.minimum(shortfall, 0.0, out=shortfall)
+        squared += shortfall * shortfall
+    return float(np.sqrt(squared.min(axis=1)).mean())
+
+
+INDICATORS: dict[str, Callable[[np.ndarray, np.ndarray], float]] = {
+    "hv": hypervolume,
+    "igd_plus": igd_plus,
+    "gd_plus": gd_plus,
+}
+
+
+def compute_indicators(points: np.ndarray, reference: np.ndarray) -> dict[str, float]:
+    """Every indicator of ``points`` against ``reference``: {"hv": ..., "igd_plus": ..., ...}."""
+    return {name: function(points, reference) for name, function in INDICATORS.items()}

@@ -1,0 +1,621 @@
+"""A study: every (environment, algorithm, trial) job of a TOML file, resumable and safe.
+
+The study folder ``<out>`` holds
+
+- ``study.json``: the resolved settings that decide the results (its identity); a folder started
+  with other settings is refused, never mixed. Execution settings (workers, executor, address)
+  are not part of it: they do not change any result;
+- ``runs/<env_id>/<algorithm>/trial_<k>/``: one run folder per finished job (docs/run-folder.md);
+- ``budgets.csv``: evaluations, episodes and environment steps of every finished run;
+- ``failures.json``: the jobs that failed in the last invocation, with their errors.
+
+Job ``(env_id, algorithm, trial)`` runs with seed ``derive_seed(study_seed, env_id, algorithm,
+trial)``, so its result does not depend on which other jobs run, in what order, or where.
+Starting the same study again runs only the jobs without a run folder.
+"""
+
+from __future__ import annotations
+
+import csv
+import hashlib
+import json
+import os
+import shutil
+import sys
+import tempfile
+import time
+from collections.abc import Iterable
+from dataclasses import asdict, dataclass, field, replace
+from pathlib import Path
+
+from .algorithms.registry import ALGORITHMS, check_algorithm, make_algorithm
+from .envs import check_env_id
+from .errors import UserError
+from .evaluation import DEFAULT_ENGINE, ENGINES, EvaluationSettings
+from .executors import EXECUTORS, JobFailure, make_executor
+from .runfolder import is_partial, load_run, write_run
+from .runner import RunSpec
+from .runner import run as run_spec
+from .seeding import derive_seed
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover - Python 3.10
+    import tomli as tomllib
+
+STUDY_FILE = "study.json"
+FAILURES_FILE = "failures.json"
+BUDGETS_FILE = "budgets.csv"
+BUDGET_COLUMNS = ("env", "algorithm", "trial", "evaluations", "episodes", "steps", "diverged")
+FORMAT_VERSION = 1
+
+# The TOML schema: section -> key -> (expected type, description of that type).
+_INT, _FLOAT, _STR = (int,), (int, float), (str,)
+SCHEMA: dict[str, dict[str, tuple[tuple[type, ...], str]]] = {
+    "study": {
+        "name": (_STR, "a string"),
+        "seed": (_INT, "an integer"),
+        "environments": ((list,), "a list of environment ids"),
+        "algorithms": ((list,), "a list of algorithm names"),
+        "trials": (_INT, "an integer"),
+    },
+    "run": {
+        "pop_size": (_INT, "an integer"),
+        "generations": (_INT, "an integer"),
+        "episodes": (_INT, "an integer"),
+        "max_episode_steps": (_INT, "an integer"),
+        "hidden": ((list,), "a list of layer sizes"),
+        "activation": (_STR, "a string"),
+        "bounds": ((list,), "a list [low, high]"),
+        "gamma": (_FLOAT, "a number"),
+        "engine": (_STR, "a string"),
+    },
+    "execution": {
+        "workers": (_INT, "an integer"),
+        "executor": (_STR, "a string"),
+        "address": (_STR, "a string"),
+    },
+}
+SECTIONS = (*SCHEMA, "algorithm_options")
+
+
+@dataclass(frozen=True)
+class Job:
+    """One run of a study."""
+
+    env_id: str
+    algorithm: str
+    trial: int
+    seed: int
+
+    @property
+    def label(self) -> str:
+        return f"{self.env_id} {self.algorithm} trial {self.trial}"
+
+    def folder(self, out: Path) -> Path:
+        return Path(out) / "runs" / self.env_id / self.algorithm / f"trial_{self.trial:02d}"
+
+
+@dataclass(frozen=True)
+class Study:
+    """The resolved settings of a study."""
+
+    name: str
+    seed: int
+    environments: tuple[str, ...]
+    algorithms: tuple[str, ...]
+    trials: int
+    pop_size: int = 20
+    generations: int = 100
+    episodes: int = 5
+    max_episode_steps: int | None = None
+    hidden: tuple[int, ...] = (4, 4, 4)
+    activation: str = "tanh"
+    bounds: tuple[float, float] = (-1.0, 1.0)
+    gamma: float = 1.0
+    engine: str = DEFAULT_ENGINE
+    algorithm_options: dict[str, dict] = field(default_factory=dict)
+    # Execution: where and how wide the jobs run; never changes a result.
+    workers: int | None = None
+    executor: str = "local"
+    address: str | None = None
+    engine_given: bool = field(default=False, compare=False)
+
+    def identity(self) -> dict:
+        """Every setting that decides a result (the content of ``study.json``'s ``identity``)."""
+        data = asdict(self)
+        for key in ("workers", "executor", "address", "engine_given"):
+            data.pop(key)
+        data["environments"] = list(self.environments)
+        data["algorithms"] = list(self.algorithms)
+        data["hidden"] = list(self.hidden)
+        data["bounds"] = list(self.bounds)
+        data["algorithm_options"] = {
+            name: dict(self.algorithm_options[name])
+            for name in self.algorithms
+            if self.algorithm_options.get(name)
+        }
+        return data
+
+    def jobs(self) -> list[Job]:
+        """Every job, trial by trial (so that a stopped study holds whole trials first)."""
+        return [
+            Job(env_id, algorithm, trial, derive_seed(self.seed, env_id, algorithm, trial))
+            for trial in range(self.trials)
+            for env_id in self.environments
+            for algorithm in self.algorithms
+        ]
+
+    def spec(self, job: Job) -> RunSpec:
+        """The run of ``job``; evaluation on one worker, since the study runs jobs in parallel."""
+        return RunSpec(
+            env_id=job.env_id,
+            algorithm=job.algorithm,
+            pop_size=self.pop_size,
+            generations=self.generations,
+            episodes=self.episodes,
+            seed=job.seed,
+            max_episode_steps=self.max_episode_steps,
+            hidden=self.hidden,
+            activation=self.activation,
+            bounds=self.bounds,
+            gamma=self.gamma,
+            engine=self.engine,
+            workers=1,
+            algorithm_options=dict(self.algorithm_options.get(job.algorithm, {})),
+            trial=job.trial,
+        )
+
+
+# --------------------------------------------------------------------------------------------
+# Reading and checking a study file
+
+
+def _check_type(where: str, value, kinds: tuple[type, ...], what: str) -> None:
+    if isinstance(value, bool) or not isinstance(value, kinds):
+        raise UserError(f"{where} must be {what}, got {value!r}")
+
+
+def _check_table(source: str, section: str, table: dict) -> None:
+    if not isinstance(table, dict):
+        raise UserError(f"{source}: [{section}] must be a table")
+    schema = SCHEMA[section]
+    for key, value in table.items():
+        if key not in schema:
+            raise UserError(f"{source}: unknown key {section}.{key} (known: {', '.join(schema)})")
+        kinds, what = schema[key]
+        _check_type(f"{source}: {section}.{key}", value, kinds, what)
+
+
+def parse_study(text: str, source: str = "study file") -> dict:
+    """The tables of a study file, checked for unknown sections, unknown keys and types."""
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as error:
+        raise UserError(f"{source} is not valid TOML: {error}") from None
+    for section in data:
+        if section not in SECTIONS:
+            raise UserError(f"{source}: unknown section [{section}] (known: {', '.join(SECTIONS)})")
+    for section in SCHEMA:
+        _check_table(source, section, data.get(section, {}))
+    options = data.get("algorithm_options", {})
+    if not isinstance(options, dict):
+        raise UserError(f"{source}: [algorithm_options] must hold one table per algorithm")
+    for name, table in options.items():
+        if name not in ALGORITHMS:
+            raise UserError(f"{source}: unknown algorithm in [algorithm_options.{name}]")
+        if not isinstance(table, dict):
+            raise UserError(f"{source}: [algorithm_options.{name}] must be a table")
+    return data
+
+
+def _names(source: str, key: str, values: list) -> tuple[str, ...]:
+    if not values or not all(isinstance(v, str) for v in values):
+        raise UserError(f"{source}: {key} must be a non-empty list of strings")
+    if len(set(values)) != len(values):
+        raise UserError(f"{source}: {key} lists a name twice")
+    return tuple(values)
+
+
+def build_study(data: dict, source: str = "study file", overrides: dict | None = None) -> Study:
+    """A checked :class:`Study` from parsed tables and command-line ``overrides`` (non-None)."""
+    head = dict(data.get("study", {}))
+    run = dict(data.get("run", {}))
+    execution = dict(data.get("execution", {}))
+    for key, value in (overrides or {}).items():
+        if value is None:
+            continue
+        section = next(s for s in SCHEMA if key in SCHEMA[s])
+        {"study": head, "run": run, "execution": execution}[section][key] = value
+    for key in ("seed", "environments", "algorithms", "trials"):
+        if key not in head:
+            raise UserError(f"{source}: [study] needs {key!r}")
+    environments = _names(source, "study.environments", head["environments"])
+    algorithms = _names(source, "study.algorithms", head["algorithms"])
+    try:
+        for env_id in environments:
+            check_env_id(env_id)
+        for name in algorithms:
+            check_algorithm(name)
+    except UserError as error:
+        raise UserError(f"{source}: {error}") from None
+    if head["trials"] < 1:
+        raise UserError(f"{source}: study.trials must be at least 1, got {head['trials']}")
+    if head["seed"] < 0:
+        raise UserError(f"{source}: study.seed must be non-negative, got {head['seed']}")
+    hidden = run.get("hidden", [4, 4, 4])
+    if not hidden or not all(isinstance(h, int) and not isinstance(h, bool) for h in hidden):
+        raise UserError(f"{source}: run.hidden must be a list of positive integers")
+    if min(hidden) < 1:
+        raise UserError(f"{source}: run.hidden must be a list of positive integers")
+    bounds = run.get("bounds", [-1.0, 1.0])
+    if len(bounds) != 2 or not all(isinstance(b, (int, float)) for b in bounds):
+        raise UserError(f"{source}: run.bounds must be [low, high]")
+    if not bounds[0] < bounds[1]:
+        raise UserError(f"{source}: run.bounds must satisfy low < high, got {bounds}")
+    engine = run.get("engine")
+    if engine is not None and engine not in ENGINES:
+        raise UserError(f"{source}: unknown engine {engine!r}; choose one of {', '.join(ENGINES)}")
+    executor = execution.get("executor", "local")
+    if executor not in EXECUTORS:
+        raise UserError(f"{source}: unknown executor {executor!r}; choose one of local, ray")
+    workers = execution.get("workers")
+    if workers is not None and workers < 1:
+        raise UserError(f"{source}: execution.workers must be at least 1, got {workers}")
+    options = data.get("algorithm_options", {})
+    study = Study(
+        name=head.get("name", Path(source).stem),
+        seed=head["seed"],
+        environments=environments,
+        algorithms=algorithms,
+        trials=head["trials"],
+        pop_size=run.get("pop_size", 20),
+        generations=run.get("generations", 100),
+        episodes=run.get("episodes", 5),
+        max_episode_steps=run.get("max_episode_steps"),
+        hidden=tuple(hidden),
+        activation=run.get("activation", "tanh"),
+        bounds=(float(bounds[0]), float(bounds[1])),
+        gamma=float(run.get("gamma", 1.0)),
+        engine=engine or DEFAULT_ENGINE,
+        algorithm_options={name: dict(options.get(name, {})) for name in algorithms},
+        workers=workers,
+        executor=executor,
+        address=execution.get("address"),
+        engine_given=engine is not None,
+    )
+    _check_run_settings(study, source)
+    return study
+
+
+def _check_run_settings(study: Study, source: str) -> None:
+    """Fail now, with the file named, on any setting a run would reject later."""
+    try:
+        spec = study.spec(Job(study.environments[0], study.algorithms[0], 0, 0))
+        spec.check()
+        EvaluationSettings(
+            env_id=spec.env_id,
+            episodes=spec.episodes,
+            hidden=spec.hidden,
+            activation=spec.activation,
+            max_episode_steps=spec.max_episode_steps,
+            gamma=spec.gamma,
+            engine=spec.engine,
+        )
+        from .policies import ACTIVATIONS
+
+        if study.activation not in ACTIVATIONS:
+            raise UserError(
+                f"unknown activation {study.activation!r}; choose one of {', '.join(ACTIVATIONS)}"
+            )
+        for name in study.algorithms:
+            make_algorithm(name, study.pop_size, 2, study.algorithm_options.get(name, {}))
+    except UserError as error:
+        raise UserError(f"{source}: {error}") from None
+
+
+def load_study(path: str | Path, overrides: dict | None = None) -> Study:
+    """Read, check and resolve the study file ``path``."""
+    path = Path(path)
+    if not path.is_file():
+        raise UserError(f"no such study file: {path}")
+    return build_study(parse_study(path.read_text(), str(path)), str(path), overrides)
+
+
+# --------------------------------------------------------------------------------------------
+# The study folder
+
+
+def _write_json(path: Path, data) -> None:
+    """Write JSON atomically (a reader sees the old file or the new one)."""
+    handle, temporary = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
+    with os.fdopen(handle, "w") as stream:
+        json.dump(data, stream, indent=2)
+        stream.write("\n")
+    os.replace(temporary, path)
+
+
+def _differences(mine: dict, theirs: dict) -> list[str]:
+    keys = sorted(set(mine) | set(theirs))
+    return [
+        f"{k}: {mine.get(k)!r} here, {theirs.get(k)!r} there"
+        for k in keys
+        if mine.get(k) != theirs.get(k)
+    ]
+
+
+def open_folder(study: Study, out: Path, source: str | None = None) -> Study:
+    """Create ``out`` for ``study``, or check that it was started with the same settings.
+
+    An engine not given explicitly is taken from the folder, so that a change of the default
+    engine does not stop a study from resuming.
+    """
+    out.mkdir(parents=True, exist_ok=True)
+    marker = out / STUDY_FILE
+    if marker.exists():
+        try:
+            stored = json.loads(marker.read_text())
+            theirs = stored["identity"]
+        except (ValueError, KeyError, TypeError):
+            raise UserError(f"{marker} is corrupt; move it away or choose another --out") from None
+        if not study.engine_given and theirs.get("engine") in ENGINES:
+            study = replace(study, engine=theirs["engine"])
+        differences = _differences(study.identity(), theirs)
+        if differences:
+            raise UserError(
+                f"{out} holds a study with other settings ({'; '.join(differences)}); "
+                "use another --out, or the settings it was started with"
+            )
+        return study
+    if any(out.iterdir()):
+        raise UserError(f"{out} is not empty and holds no {STUDY_FILE}; choose another --out")
+    from .runner import package_versions
+
+    text = Path(source).read_bytes() if source and Path(source).is_file() else b""
+    _write_json(
+        marker,
+        {
+            "format": FORMAT_VERSION,
+            "identity": study.identity(),
+            "source": source,
+            "source_sha256": hashlib.sha256(text).hexdigest() if text else None,
+            "created": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+            "versions": package_versions(),
+        },
+    )
+    return study
+
+
+def remove_partial_runs(out: Path) -> list[Path]:
+    """Delete the leftovers of runs cut off while being written; return what was removed."""
+    runs = out / "runs"
+    if not runs.is_dir():
+        return []
+    leftovers = sorted(
+        p
+        for p in runs.rglob(".*")
+        if p.is_dir() and (is_partial(p) or p.name.endswith(".replaced"))
+    )
+    for path in leftovers:
+        shutil.rmtree(path, ignore_errors=True)
+    return leftovers
+
+
+def finished(job: Job, out: Path) -> bool:
+    """Whether ``job`` has its run folder (complete by construction: folders are written whole)."""
+    return (job.folder(out) / "config.json").is_file()
+
+
+def check_finished(job: Job, out: Path) -> None:
+    """Raise a UserError if the run folder of ``job`` is unreadable or belongs to another job."""
+    record = load_run(job.folder(out))
+    config = record.config
+    if (config.get("env_id"), config.get("algorithm"), config.get("trial"), config.get("seed")) != (
+        job.env_id,
+        job.algorithm,
+        job.trial,
+        job.seed,
+    ):
+        raise UserError(f"{job.folder(out)} does not hold the run of {job.label}")
+
+
+def execute(item: tuple[Job, RunSpec]):
+    """Run one ``(job, spec)`` (in a worker): its :class:`~omopso_rl.runfolder.RunRecord`."""
+    return run_spec(item[1])
+
+
+def budgets(study: Study, out: Path) -> list[dict]:
+    """The final evaluations, episodes and steps of every finished run of the study."""
+    rows = []
+    env_rank = {env_id: i for i, env_id in enumerate(study.environments)}
+    algorithm_rank = {name: i for i, name in enumerate(study.algorithms)}
+    jobs = sorted(
+        study.jobs(), key=lambda j: (env_rank[j.env_id], algorithm_rank[j.algorithm], j.trial)
+    )
+    for job in jobs:
+        path = job.folder(out) / "history.csv"
+        if not path.is_file():
+            continue
+        with open(path, newline="") as handle:
+            last = list(csv.DictReader(handle))[-1]
+        rows.append(
+            {
+                "env": job.env_id,
+                "algorithm": job.algorithm,
+                "trial": job.trial,
+                **{k: int(last[k]) for k in ("evaluations", "episodes", "steps", "diverged")},
+            }
+        )
+    return rows
+
+
+def write_budgets(rows: list[dict], out: Path) -> Path:
+    path = out / BUDGETS_FILE
+    handle, temporary = tempfile.mkstemp(prefix=f".{path.name}.", dir=out)
+    with os.fdopen(handle, "w", newline="") as stream:
+        writer = csv.DictWriter(stream, fieldnames=list(BUDGET_COLUMNS))
+        writer.writeheader()
+        writer.writerows(rows)
+    os.replace(temporary, path)
+    return path
+
+
+def budget_table(rows: list[dict]) -> str:
+    """Budgets side by side: one line per environment and algorithm (steps: mean over trials)."""
+    groups: dict[tuple[str, str], list[dict]] = {}
+    for row in rows:
+        groups.setdefault((row["env"], row["algorithm"]), []).append(row)
+    header = ("env", "algorithm", "trials", "evaluations", "episodes", "steps (mean)")
+    lines = [header]
+    for (env, algorithm), group in groups.items():
+        evaluations = sorted({r["evaluations"] for r in group})
+        episodes = sorted({r["episodes"] for r in group})
+        steps = sum(r["steps"] for r in group) / len(group)
+        lines.append(
+            (
+                env,
+                algorithm,
+                str(len(group)),
+                "/".join(map(str, evaluations)),
+                "/".join(map(str, episodes)),
+                f"{steps:.0f}",
+            )
+        )
+    widths = [max(len(line[i]) for line in lines) for i in range(len(header))]
+    return "\n".join(
+        "  ".join(
+            cell.ljust(w) if i < 2 else cell.rjust(w)
+            for i, (cell, w) in enumerate(zip(line, widths, strict=True))
+        )
+        for line in lines
+    )
+
+
+# --------------------------------------------------------------------------------------------
+# Running
+
+
+class StudyProgress:
+    """Jobs done, running and failed over the whole study, with the time left (tqdm, stderr)."""
+
+    def __init__(self, total: int, done: int, quiet: bool = False) -> None:
+        from tqdm import tqdm
+
+        self.running = 0
+        self.failed = 0
+        self.bar = tqdm(
+            total=total,
+            initial=done,
+            unit="run",
+            file=sys.stderr,
+            dynamic_ncols=True,
+            disable=quiet,
+            desc="study",
+        )
+        self._show()
+
+    def _show(self) -> None:
+        self.bar.set_postfix(running=self.running, failed=self.failed, refresh=True)
+
+    def started(self, job: Job) -> None:
+        self.running += 1
+        self._show()
+
+    def finished(self, job: Job, failure: JobFailure | None) -> None:
+        self.running -= 1
+        if failure is not None:
+            self.failed += 1
+            self.bar.write(f"failed: {job.label}: {failure.error}", file=sys.stderr)
+        self.bar.update(1)
+        self._show()
+
+    def close(self) -> None:
+        self.bar.close()
+
+
+@dataclass
+class StudyResult:
+    """What one invocation did."""
+
+    total: int
+    already_done: int
+    completed: list[Job]
+    failures: list[tuple[Job, JobFailure]]
+    budgets: list[dict]
+
+    @property
+    def ok(self) -> bool:
+        return not self.failures
+
+
+def run_study(
+    study: Study,
+    out: str | Path,
+    *,
+    source: str | None = None,
+    quiet: bool = False,
+    executor=None,
+) -> StudyResult:
+    """Run every job of ``study`` that has no run folder in ``out`` yet; write each as it ends."""
+    out = Path(out)
+    study = open_folder(study, out, source)
+    remove_partial_runs(out)
+    jobs = study.jobs()
+    pending = []
+    for job in jobs:
+        if finished(job, out):
+            check_finished(job, out)
+        else:
+            pending.append(job)
+    already_done = len(jobs) - len(pending)
+    failures: list[tuple[Job, JobFailure]] = []
+    completed: list[Job] = []
+    if pending:
+        progress = StudyProgress(len(jobs), already_done, quiet=quiet)
+        own = executor is None
+        if own:
+            workers = study.workers
+            if study.address is None:  # no more processes than jobs left
+                workers = min(workers or os.cpu_count() or 1, len(pending))
+            executor = make_executor(study.executor, workers, study.address)
+        try:
+            items = [(job, study.spec(job)) for job in pending]
+            for (job, _), outcome in executor.map_unordered(
+                execute, items, started=lambda item: progress.started(item[0])
+            ):
+                if isinstance(outcome, JobFailure):
+                    failures.append((job, outcome))
+                    progress.finished(job, outcome)
+                    _write_failures(failures, out)
+                    continue
+                outcome.config["study"] = {
+                    "name": study.name,
+                    "seed": study.seed,
+                    "job_seed": job.seed,
+                }
+                write_run(job.folder(out), outcome)
+                completed.append(job)
+                progress.finished(job, None)
+        finally:
+            progress.close()
+            if own:
+                executor.close()
+    _write_failures(failures, out)
+    rows = budgets(study, out)
+    write_budgets(rows, out)
+    return StudyResult(len(jobs), already_done, completed, failures, rows)
+
+
+def _write_failures(failures: Iterable[tuple[Job, JobFailure]], out: Path) -> None:
+    path = out / FAILURES_FILE
+    failures = list(failures)
+    if not failures:
+        path.unlink(missing_ok=True)
+        return
+    _write_json(
+        path,
+        [
+            {**asdict(job), "error": failure.error, "traceback": failure.traceback}
+            for job, failure in failures
+        ],
+    )

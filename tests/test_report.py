@@ -1,0 +1,269 @@
+"""``omopso-rl report`` on synthetic study folders: every file written, numbers checked.
+
+The synthetic study has known answers: on every environment nsga2's final fronts are the same
+points on a sphere of radius 2 (so they are the reference front), omopso's lie inside at radius
+1.5 and moead's at radius 1, each with a little noise per trial.
+"""
+
+import csv
+import json
+import shutil
+
+import numpy as np
+import pytest
+from pymoo.indicators.gd_plus import GDPlus
+from pymoo.indicators.hv import HV
+from pymoo.indicators.igd_plus import IGDPlus
+
+from omopso_rl.cli import main
+from omopso_rl.errors import UserError
+from omopso_rl.indicators import normalise
+from omopso_rl.plots import plot_critical_difference, plot_front
+from omopso_rl.policies import PolicySpec
+from omopso_rl.report import build_report
+from omopso_rl.runfolder import HISTORY_COLUMNS, RunRecord, write_run
+
+ENVIRONMENTS = {"mo-swimmer-v5": 2, "mo-hopper-v5": 3}
+RADIUS = {"omopso": 1.5, "nsga2": 2.0, "moead": 1.0}
+TRIALS = 4
+GENERATIONS = 2
+POINTS = 6
+SPEC = PolicySpec(obs_dim=2, action_type="discrete", action_dim=2, hidden=(2,))
+
+
+def directions(m: int, seed: int) -> np.ndarray:
+    d = np.abs(np.random.default_rng(seed).normal(size=(POINTS, m)))
+    return d / np.linalg.norm(d, axis=1, keepdims=True)
+
+
+def write_synthetic_run(root, env, algorithm, trial, generations=GENERATIONS, trial_value=None):
+    m = ENVIRONMENTS.get(env, 2)
+    rng = np.random.default_rng([trial, len(algorithm), m])
+    base = directions(m, seed=m)
+    fronts = {}
+    for g in range(generations + 1):
+        radius = RADIUS[algorithm] * (0.5 + 0.5 * g / max(generations, 1))
+        noise = 0.0 if algorithm == "nsga2" else 0.02 * rng.random()
+        fronts[g] = base * (radius - noise)
+    history = {c: np.arange(generations + 1) for c in HISTORY_COLUMNS}
+    history["evaluations"] = 10 * (np.arange(generations + 1) + 1)
+    config = {
+        "env_id": env,
+        "algorithm": algorithm,
+        "seed": trial,
+        "trial": trial if trial_value is None else trial_value,
+    }
+    record = RunRecord(
+        config=config,
+        objective_names=[f"r{i}" for i in range(m)],
+        front=fronts[generations],
+        weights=np.zeros((POINTS, SPEC.n_weights)),
+        policy=SPEC,
+        history=history,
+        history_fronts=fronts,
+    )
+    with pytest.MonkeyPatch.context() as patch:  # the run's own front.png is not under test
+        patch.setattr("omopso_rl.plots.plot_front", _touch)
+        return write_run(root / "runs" / env / algorithm / f"trial_{trial:02d}", record)
+
+
+def _touch(front, objective_names, path, title=None):
+    path.write_bytes(b"")
+    return [path]
+
+
+@pytest.fixture(scope="module")
+def study(tmp_path_factory):
+    root = tmp_path_factory.mktemp("study")
+    for env in ENVIRONMENTS:
+        for algorithm in RADIUS:
+            for trial in range(TRIALS):
+                write_synthetic_run(root, env, algorithm, trial)
+    return root
+
+
+@pytest.fixture(scope="module")
+def report(study, tmp_path_factory):
+    out = tmp_path_factory.mktemp("report") / "report"
+    assert main(["report", str(study), "--out", str(out)]) == 0
+    return out
+
+
+def read_rows(path):
+    with open(path, newline="") as handle:
+        return list(csv.DictReader(handle))
+
+
+def test_reference_fronts_are_the_non_dominated_union(report):
+    for env, m in ENVIRONMENTS.items():
+        with open(report / "reference_fronts" / f"{env}.csv", newline="") as handle:
+            rows = list(csv.reader(handle))
+        assert rows[0] == [f"r{i}" for i in range(m)]
+        reference = np.array(rows[1:], dtype=float)
+        expected = directions(m, seed=m) * RADIUS["nsga2"]
+        assert sorted(map(tuple, np.round(reference, 9))) == sorted(
+            map(tuple, np.round(expected, 9))
+        )
+
+
+def test_indicators_csv_has_every_generation_and_matches_pymoo(report):
+    rows = read_rows(report / "indicators.csv")
+    assert list(rows[0]) == ["env", "algorithm", "trial", "generation", "indicator", "value"]
+    runs = len(ENVIRONMENTS) * len(RADIUS) * TRIALS
+    assert len(rows) == runs * (GENERATIONS + 1) * 3
+    assert {int(r["generation"]) for r in rows} == set(range(GENERATIONS + 1))
+    value = {
+        (r["env"], r["algorithm"], r["trial"], r["generation"], r["indicator"]): float(r["value"])
+        for r in rows
+    }
+    for env, m in ENVIRONMENTS.items():
+        reference = directions(m, seed=m) * RADIUS["nsga2"]
+        final = (env, "nsga2", "0", str(GENERATIONS))
+        assert value[(*final, "igd_plus")] == pytest.approx(0.0, abs=1e-9)
+        assert value[(*final, "gd_plus")] == pytest.approx(0.0, abs=1e-9)
+        # omopso at generation 1, rebuilt the way the synthetic run drew it.
+        rng = np.random.default_rng([0, len("omopso"), m])
+        front = None
+        for g in range(2):
+            radius = RADIUS["omopso"] * (0.5 + 0.5 * g / GENERATIONS)
+            front = directions(m, seed=m) * (radius - 0.02 * rng.random())
+        key = (env, "omopso", "0", "1")
+        assert value[(*key, "igd_plus")] == pytest.approx(IGDPlus(-reference).do(-front), rel=1e-9)
+        assert value[(*key, "gd_plus")] == pytest.approx(GDPlus(-reference).do(-front), rel=1e-9)
+        expected_hv = HV(ref_point=np.ones(m)).do(1.0 - normalise(front, reference))
+        assert value[(*key, "hv")] == pytest.approx(expected_hv, rel=1e-9)
+
+
+def test_table_marks_and_arrows(report):
+    markdown = (report / "table.md").read_text()
+    lines = [line for line in markdown.splitlines() if "NSGA-II" in line]
+    assert len(lines) == len(ENVIRONMENTS)
+    assert all(line.count("**") == 6 and line.count("↓") == 3 for line in lines)
+    moead = [line for line in markdown.splitlines() if "MOEA/D" in line]
+    assert all(line.count("↑") == 3 and "**" not in line for line in moead)
+    omopso = [line for line in markdown.splitlines() if "OMOPSO-RL" in line]
+    assert all(line.count("_") >= 6 and not any(a in line for a in "↑↓↔") for line in omopso)
+    latex = (report / "table.tex").read_text()
+    assert latex.count("\\textbf{") == 3 * len(ENVIRONMENTS)
+    assert latex.count("\\textcolor{gray}{") == 3 * len(ENVIRONMENTS)
+    assert "\\begin{tabular}" in latex and "\\end{tabular}" in latex
+    table = read_rows(report / "table.csv")
+    assert len(table) == len(ENVIRONMENTS) * len(RADIUS) * 3
+    marks = {(r["env"], r["algorithm"], r["indicator"]): (r["mark"], r["vs_omopso"]) for r in table}
+    assert marks[("mo-hopper-v5", "nsga2", "hv")] == ("best", "worse")
+    assert marks[("mo-hopper-v5", "omopso", "gd_plus")] == ("second", "")
+    assert marks[("mo-swimmer-v5", "moead", "igd_plus")] == ("", "better")
+
+
+def test_summary_holds_ranks_tests_and_reference_fronts(report):
+    summary = json.loads((report / "summary.json").read_text())
+    for indicator in ("hv", "igd_plus", "gd_plus"):
+        assert summary[indicator]["average_ranks"] == {"omopso": 2.0, "nsga2": 1.0, "moead": 3.0}
+        assert summary[indicator]["friedman"]["statistic"] == pytest.approx(4.0)  # N = 2, k = 3
+        cell = summary[indicator]["cells"]["mo-swimmer-v5"]["omopso"]
+        assert cell["n"] == TRIALS and cell["std"] > 0
+    assert summary["overall"]["n_blocks"] == 3 * len(ENVIRONMENTS)
+    assert summary["n_runs"] == len(ENVIRONMENTS) * len(RADIUS) * TRIALS
+    assert summary["reference_fronts"]["mo-hopper-v5"]["size"] == POINTS
+    assert summary["skipped_runs"] == []
+    curve = summary["evolution"]["curves"]["hv"]["mo-swimmer-v5"]["nsga2"]
+    assert curve["generation"] == list(range(GENERATIONS + 1))
+    assert curve["n"] == [TRIALS] * (GENERATIONS + 1)
+    assert curve["mean"][-1] == pytest.approx(
+        summary["hv"]["cells"]["mo-swimmer-v5"]["nsga2"]["mean"]
+    )
+
+
+def test_every_figure_is_written_and_linked(report):
+    summary = json.loads((report / "summary.json").read_text())
+    figures = summary["figures"]
+    assert set(figures["fronts"]) == set(ENVIRONMENTS) == set(figures["evolution"])
+    assert set(figures["cd"]) == {"hv", "igd_plus", "gd_plus", "overall"}
+    page = (report / "index.html").read_text()
+    stems = [s for group in figures.values() for s in group.values()]
+    for stem in stems:
+        for suffix in (".png", ".svg"):
+            path = report / f"{stem}{suffix}"
+            assert path.is_file() and path.stat().st_size > 1000, path
+        assert f'src="{stem}.png"' in page
+    assert (report / "figures" / "cd_overall.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    order = [page.index(s) for s in ("Figure 1.", "Figure 2.", "Table 1.", "Figure 3.")]
+    assert order == sorted(order)
+    assert "↓" in page and "Friedman" in page
+
+
+def test_plot_functions_write_non_empty_files(tmp_path):
+    rng = np.random.default_rng(0)
+    written = plot_front(rng.random((8, 4)), ["a", "b", "c", "d"], tmp_path / "front")
+    assert [p.suffix for p in written] == [".png", ".svg"]
+    assert all(p.stat().st_size > 1000 for p in written)
+    one = plot_front(rng.random((8, 2)), ["a", "b"], tmp_path / "front2.svg", title="t")
+    assert one == [tmp_path / "front2.svg"] and one[0].read_text().lstrip().startswith("<?xml")
+    with pytest.raises(ValueError):
+        plot_front(rng.random((8, 3)), ["a", "b"], tmp_path / "bad.png")
+    cd = plot_critical_difference(
+        {"omopso": 2.1, "nsga2": 1.4, "moead": 2.5}, 1.9, tmp_path / "cd.png"
+    )
+    assert cd[0].stat().st_size > 1000
+
+
+def test_corrupt_run_folders_are_skipped_with_a_warning(study, tmp_path, capsys):
+    root = tmp_path / "study"
+    shutil.copytree(study / "runs" / "mo-swimmer-v5", root / "runs" / "mo-swimmer-v5")
+    broken = root / "runs" / "mo-swimmer-v5" / "omopso" / "trial_01"
+    (broken / "history_fronts.csv").write_text("generation,r0\n0,not-a-number\n")
+    warnings = []
+    summary = build_report(root, tmp_path / "out", warn=warnings.append)
+    assert len(warnings) == 1 and "trial_01" in warnings[0] and "corrupt" in warnings[0]
+    assert summary["skipped_runs"][0]["path"] == str(broken)
+    assert summary["hv"]["cells"]["mo-swimmer-v5"]["omopso"]["n"] == TRIALS - 1
+    assert broken.is_dir() and (broken / "history_fronts.csv").is_file()  # nothing deleted
+    assert "skipped" in (tmp_path / "out" / "index.html").read_text()
+
+
+def test_runs_outside_a_study_and_single_trials(tmp_path):
+    root = tmp_path / "runs"
+    for algorithm in ("omopso", "nsga2"):
+        write_synthetic_run(
+            root, "deep-sea-treasure-v0", algorithm, 3, generations=1, trial_value=None
+        )
+    config = root / "runs" / "deep-sea-treasure-v0" / "omopso" / "trial_03" / "config.json"
+    data = json.loads(config.read_text())
+    data["trial"] = None
+    config.write_text(json.dumps(data))
+    summary = build_report(root, tmp_path / "out", x_axis="evaluations", warn=print)
+    cells = summary["hv"]["cells"]["deep-sea-treasure-v0"]
+    assert cells["nsga2"]["vs_omopso"] is None and cells["omopso"]["n"] == 1
+    assert summary["trials"]["deep-sea-treasure-v0"]["omopso"] == ["seed3"]
+    assert summary["evolution"]["curves"]["hv"]["deep-sea-treasure-v0"]["nsga2"]["x"] == [
+        10.0,
+        20.0,
+    ]
+
+
+def test_user_mistakes_raise_one_line_errors(study, tmp_path, capsys):
+    with pytest.raises(UserError, match="no run folders"):
+        build_report(tmp_path, tmp_path / "out")
+    with pytest.raises(UserError, match="no such directory"):
+        build_report(tmp_path / "absent", tmp_path / "out")
+    only_broken = tmp_path / "broken"
+    (only_broken / "run").mkdir(parents=True)
+    (only_broken / "run" / "config.json").write_text("{")
+    with pytest.raises(UserError, match="no readable run folders"):
+        build_report(only_broken, tmp_path / "out", warn=lambda message: None)
+    occupied = tmp_path / "occupied"
+    occupied.mkdir()
+    (occupied / "keep.txt").write_text("mine")
+    assert main(["report", str(study), "--out", str(occupied)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "--force" in err and "\n" not in err
+    assert (occupied / "keep.txt").read_text() == "mine"
+
+
+def test_stats_on_the_reports_indicators_reproduces_its_statistics(report, tmp_path):
+    out = tmp_path / "stats.json"
+    assert main(["stats", str(report / "indicators.csv"), "--out", str(out)]) == 0
+    alone = json.loads(out.read_text())
+    full = json.loads((report / "summary.json").read_text())
+    for key in ("algorithms", "environments", "hv", "igd_plus", "gd_plus", "overall"):
+        assert alone[key] == full[key]

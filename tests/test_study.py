@@ -1,0 +1,373 @@
+"""The study: its file, its jobs and seeds, resume, failures, budgets and both executors."""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from omopso_rl import study as study_module
+from omopso_rl.cli import main
+from omopso_rl.errors import UserError
+from omopso_rl.executors import JobFailure, LocalExecutor, call_job
+from omopso_rl.runfolder import load_run
+from omopso_rl.seeding import derive_seed
+from omopso_rl.study import build_study, load_study, parse_study, run_study
+
+# A study small enough for the tests: 2 algorithms x 2 trials, well under a second per job.
+TINY = """
+[study]
+name = "tiny"
+seed = 11
+environments = ["mo-swimmer-v5"]
+algorithms = ["nsga2", "moead"]
+trials = 2
+
+[run]
+pop_size = 6
+generations = 3
+episodes = 1
+max_episode_steps = 100
+"""
+RUN_FILES_COMPARED = ("front.csv", "history_fronts.csv")
+
+
+class SerialExecutor:
+    """Jobs one after another in this process (the reference for every other executor)."""
+
+    workers = 1
+
+    def __init__(self) -> None:
+        self.calls = 0
+
+    def map_unordered(self, function, items, started=None):
+        for item in items:
+            self.calls += 1
+            if started is not None:
+                started(item)
+            yield item, call_job(function, item)
+
+    def close(self) -> None:
+        pass
+
+
+class NoExecutor(SerialExecutor):
+    def map_unordered(self, function, items, started=None):
+        raise AssertionError("a finished study must not run anything")
+
+
+def write_study(folder: Path, text: str = TINY, name: str = "tiny.toml") -> Path:
+    path = folder / name
+    path.write_text(textwrap.dedent(text))
+    return path
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory):
+    """The tiny study run without interruption, serially in this process."""
+    folder = tmp_path_factory.mktemp("reference")
+    source = write_study(folder)
+    result = run_study(load_study(source), folder / "out", executor=SerialExecutor(), quiet=True)
+    assert result.ok and len(result.completed) == 4
+    return folder / "out"
+
+
+def assert_same_runs(first: Path, second: Path) -> None:
+    runs = sorted(p.relative_to(first) for p in (first / "runs").glob("*/*/trial_*"))
+    assert len(runs) == 4
+    assert runs == sorted(p.relative_to(second) for p in (second / "runs").glob("*/*/trial_*"))
+    for run in runs:
+        for name in RUN_FILES_COMPARED:
+            assert (first / run / name).read_bytes() == (second / run / name).read_bytes(), run
+        a, b = load_run(first / run), load_run(second / run)
+        np.testing.assert_array_equal(a.weights, b.weights)
+        for column in ("evaluations", "episodes", "steps", "front_size"):
+            np.testing.assert_array_equal(a.history[column], b.history[column])
+        ca, cb = dict(a.config), dict(b.config)
+        assert ca == cb
+
+
+# --------------------------------------------------------------------------------------------
+# The study file
+
+
+@pytest.mark.parametrize(
+    ("edit", "message"),
+    [
+        (("[run]", "[runs]"), "unknown section [runs]"),
+        (("pop_size = 6", "popsize = 6"), "unknown key run.popsize"),
+        (("pop_size = 6", 'pop_size = "6"'), "run.pop_size must be an integer"),
+        (("trials = 2", "trials = true"), "study.trials must be an integer"),
+        (("generations = 3", "generations = 1.5"), "run.generations must be an integer"),
+        (('"mo-swimmer-v5"', '"mo-swimer-v5"'), "unknown environment id 'mo-swimer-v5'"),
+        (('"moead"', '"moea"'), "unknown algorithm 'moea'"),
+        (("seed = 11\n", ""), "[study] needs 'seed'"),
+        (("episodes = 1", "episodes = 0"), "episodes must be at least 1"),
+        (("[run]", "[algorithm_options.nsga2]\nbogus = 1\n[run]"), "unknown option 'bogus'"),
+        (("[run]", "[run"), "not valid TOML"),
+    ],
+)
+def test_bad_study_files_are_one_line_user_errors(tmp_path, edit, message):
+    source = write_study(tmp_path, TINY.replace(*edit))
+    with pytest.raises(UserError) as caught:
+        load_study(source)
+    text = str(caught.value)
+    assert message in text
+    assert "\n" not in text
+    assert str(source) in text
+
+
+def test_overrides_replace_the_file_settings(tmp_path):
+    source = write_study(tmp_path)
+    study = load_study(
+        source,
+        {"environments": ["deep-sea-treasure-v0"], "trials": 3, "generations": None, "workers": 2},
+    )
+    assert study.environments == ("deep-sea-treasure-v0",)
+    assert (study.trials, study.generations, study.workers) == (3, 3, 2)
+    with pytest.raises(UserError, match="unknown algorithm"):
+        load_study(source, {"algorithms": ["nsga2", "pso"]})
+
+
+def _omopso_available() -> bool:
+    try:
+        from omopso_rl.algorithms import omopso
+
+        return hasattr(omopso, "make_omopso")
+    except ImportError:
+        return False
+
+
+def test_paper_and_quick_studies_load():
+    root = Path(__file__).resolve().parents[1] / "studies"
+    paper_tables = parse_study((root / "paper.toml").read_text())
+    assert paper_tables["study"]["algorithms"] == ["omopso", "nsga2", "nsga3", "moead", "smsemoa"]
+    # until OMOPSO-RL is importable, check the rest of the files without it
+    overrides = (
+        None if _omopso_available() else {"algorithms": ["nsga2", "nsga3", "moead", "smsemoa"]}
+    )
+    paper = load_study(root / "paper.toml", overrides)
+    assert len(paper.environments) == 7 and paper.trials == 30
+    assert (paper.pop_size, paper.generations, paper.episodes, paper.hidden) == (
+        20,
+        100,
+        5,
+        (4, 4, 4),
+    )
+    assert len(paper.jobs()) == 7 * len(paper.algorithms) * 30
+    quick = load_study(root / "quick.toml", overrides)
+    assert len(quick.jobs()) < len(paper.jobs())
+
+
+def test_jobs_and_their_seeds(tmp_path):
+    study = load_study(
+        write_study(tmp_path), {"environments": ["mo-swimmer-v5", "deep-sea-treasure-v0"]}
+    )
+    jobs = study.jobs()
+    assert len(jobs) == 2 * 2 * 2
+    assert len({(j.env_id, j.algorithm, j.trial) for j in jobs}) == len(jobs)
+    assert len({j.seed for j in jobs}) == len(jobs)
+    for job in jobs:
+        assert job.seed == derive_seed(11, job.env_id, job.algorithm, job.trial)
+        spec = study.spec(job)
+        assert (spec.seed, spec.trial, spec.workers) == (job.seed, job.trial, 1)
+    # a job's seed depends on its identity only, not on what else the study runs
+    alone = load_study(write_study(tmp_path), {"algorithms": ["moead"]}).jobs()
+    assert {(j.env_id, j.trial): j.seed for j in alone} == {
+        (j.env_id, j.trial): j.seed
+        for j in jobs
+        if j.algorithm == "moead" and j.env_id == "mo-swimmer-v5"
+    }
+
+
+def test_identity_ignores_execution_and_refuses_other_settings(tmp_path):
+    source = write_study(tmp_path)
+    out = tmp_path / "out"
+    study_module.open_folder(load_study(source), out, str(source))
+    # workers and executor change no result: the folder accepts them
+    study_module.open_folder(load_study(source, {"workers": 7, "executor": "ray"}), out)
+    for overrides, key in (({"generations": 5}, "generations"), ({"trials": 3}, "trials")):
+        with pytest.raises(UserError, match=f"other settings \\({key}: "):
+            study_module.open_folder(load_study(source, overrides), out)
+    other = write_study(tmp_path, TINY.replace("seed = 11", "seed = 12"), "other.toml")
+    with pytest.raises(UserError, match="seed: 12 here, 11 there"):
+        study_module.open_folder(load_study(other), out)
+    stranger = tmp_path / "stranger"
+    stranger.mkdir()
+    (stranger / "notes.txt").write_text("mine")
+    with pytest.raises(UserError, match="not empty"):
+        study_module.open_folder(load_study(source), stranger)
+
+
+# --------------------------------------------------------------------------------------------
+# Running, resuming, failing
+
+
+def test_run_folders_budgets_and_a_finished_study(reference, tmp_path, capsys):
+    for job in load_study(write_study(tmp_path)).jobs():
+        record = load_run(job.folder(reference))
+        assert record.config["seed"] == job.seed and record.config["trial"] == job.trial
+        assert record.config["workers"] == 1
+        assert record.config["study"] == {"name": "tiny", "seed": 11, "job_seed": job.seed}
+    with open(reference / "budgets.csv", newline="") as handle:
+        rows = list(csv.DictReader(handle))
+    assert len(rows) == 4 and {r["algorithm"] for r in rows} == {"nsga2", "moead"}
+    # equal budgets: (generations + 1) x pop_size evaluations, one episode each, for all
+    assert {(int(r["evaluations"]), int(r["episodes"])) for r in rows} == {(24, 24)}
+    assert all(int(r["steps"]) <= 24 * 100 for r in rows)
+    before = {p: p.stat().st_mtime_ns for p in (reference / "runs").rglob("*") if p.is_file()}
+    result = run_study(load_study(write_study(tmp_path)), reference, executor=NoExecutor())
+    assert result.completed == [] and result.already_done == 4 and result.ok
+    after = {p: p.stat().st_mtime_ns for p in (reference / "runs").rglob("*") if p.is_file()}
+    assert before == after
+
+
+def test_a_failing_job_is_reported_and_the_others_finish(tmp_path, monkeypatch, capsys):
+    source = write_study(tmp_path)
+    out = tmp_path / "out"
+    real_run = study_module.run_spec
+
+    def flaky(spec):
+        if spec.algorithm == "moead" and spec.trial == 1:
+            raise RuntimeError("simulated crash\nsecond line")
+        return real_run(spec)
+
+    monkeypatch.setattr(study_module, "run_spec", flaky)
+    monkeypatch.setattr(study_module, "make_executor", lambda *a, **k: SerialExecutor())
+    code = main(["study", str(source), "--out", str(out), "--quiet"])
+    assert code == 1
+    failures = json.loads((out / "failures.json").read_text())
+    assert [(f["algorithm"], f["trial"]) for f in failures] == [("moead", 1)]
+    assert failures[0]["error"] == "RuntimeError: simulated crash"
+    assert "simulated crash" in capsys.readouterr().err
+    assert len(list((out / "runs").glob("*/*/trial_*"))) == 3
+    # fixed: the same command runs only the failed job, and the failure report goes away
+    monkeypatch.setattr(study_module, "run_spec", real_run)
+    executor = SerialExecutor()
+    monkeypatch.setattr(study_module, "make_executor", lambda *a, **k: executor)
+    assert main(["study", str(source), "--out", str(out), "--quiet"]) == 0
+    assert executor.calls == 1
+    assert not (out / "failures.json").exists()
+    assert main(["study", str(source), "--out", str(out), "--quiet"]) == 0
+    assert "is complete: 4 runs, nothing to do" in capsys.readouterr().out
+
+
+def _crash_on_two(value: int) -> int:
+    if value == 2:
+        os._exit(3)
+    if value == 3:
+        raise ValueError("three is bad")
+    return value * value
+
+
+def test_local_executor_survives_a_worker_crash():
+    with LocalExecutor(1) as executor:
+        outcomes = dict(executor.map_unordered(_crash_on_two, [1, 2, 3, 4]))
+    assert outcomes[1] == 1 and outcomes[4] == 16
+    assert isinstance(outcomes[2], JobFailure) and "worker process died" in outcomes[2].error
+    assert isinstance(outcomes[3], JobFailure) and outcomes[3].error == "ValueError: three is bad"
+
+
+def test_two_local_workers_give_the_reference_results(reference, tmp_path):
+    source = write_study(tmp_path)
+    result = run_study(load_study(source), tmp_path / "out", executor=LocalExecutor(2), quiet=True)
+    assert result.ok
+    assert_same_runs(reference, tmp_path / "out")
+
+
+def test_ray_gives_the_reference_results(reference, tmp_path):
+    pytest.importorskip("ray")
+    source = write_study(tmp_path)
+    result = run_study(
+        load_study(source, {"executor": "ray", "workers": 2}), tmp_path / "out", quiet=True
+    )
+    assert result.ok
+    assert_same_runs(reference, tmp_path / "out")
+
+
+def _start(source: Path, out: Path) -> subprocess.Popen:
+    command = [sys.executable, "-m", "omopso_rl.cli", "study", str(source), "--out", str(out)]
+    return subprocess.Popen(
+        [*command, "--workers", "1", "--quiet"],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        start_new_session=True,
+    )
+
+
+def _runs(out: Path) -> list[Path]:
+    return [p for p in (out / "runs").glob("*/*/trial_*")] if (out / "runs").is_dir() else []
+
+
+def _wait_for_runs(process: subprocess.Popen, out: Path, count: int) -> None:
+    deadline = time.monotonic() + 60
+    while len(_runs(out)) < count:
+        assert process.poll() is None, process.stderr.read().decode()
+        assert time.monotonic() < deadline
+        time.sleep(0.02)
+
+
+def _group_gone(group: int, timeout: float = 10.0) -> bool:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        try:
+            os.killpg(group, 0)
+        except ProcessLookupError:
+            return True
+        time.sleep(0.1)
+    return False
+
+
+def test_stopped_and_killed_study_resumes_to_the_same_results(reference, tmp_path):
+    source = write_study(tmp_path)
+    out = tmp_path / "out"
+    # SIGTERM to the driver alone: it stops, and takes its workers with it
+    process = _start(source, out)
+    _wait_for_runs(process, out, 1)
+    process.send_signal(signal.SIGTERM)
+    assert process.wait(timeout=30) != 0
+    assert _group_gone(process.pid), "a worker outlived its driver"
+    after_term = len(_runs(out))
+    assert 1 <= after_term < 4
+    # SIGKILL of the whole group while the next job runs, plus a half-written run left over
+    process = _start(source, out)
+    _wait_for_runs(process, out, after_term + 1)
+    os.killpg(process.pid, signal.SIGKILL)
+    process.wait(timeout=30)
+    assert len(_runs(out)) < 4
+    leftover = out / "runs" / "mo-swimmer-v5" / "moead" / ".trial_01.partial-test"
+    leftover.mkdir(parents=True, exist_ok=True)
+    (leftover / "config.json").write_text("{")
+    done = {p: (p / "config.json").stat().st_mtime_ns for p in _runs(out)}
+    # resume: only what is missing runs, finished runs are left as they are
+    executor = SerialExecutor()
+    assert run_study(load_study(source), out, executor=executor, quiet=True).ok
+    assert executor.calls == 4 - len(done)
+    assert not leftover.exists()
+    assert {p: (p / "config.json").stat().st_mtime_ns for p in done} == done
+    assert_same_runs(reference, out)
+
+
+def test_budget_table_shows_every_algorithm(reference, tmp_path):
+    rows = study_module.budgets(load_study(write_study(tmp_path)), reference)
+    table = study_module.budget_table(rows)
+    lines = table.splitlines()
+    assert lines[0].split()[:4] == ["env", "algorithm", "trials", "evaluations"]
+    assert {line.split()[1] for line in lines[1:]} == {"nsga2", "moead"}
+    assert all(line.split()[3] == "24" for line in lines[1:])
+
+
+def test_study_parse_rejects_unknown_execution_keys():
+    with pytest.raises(UserError, match="unknown key execution.cores"):
+        parse_study("[execution]\ncores = 2\n", "x.toml")
+    with pytest.raises(UserError, match="unknown executor"):
+        build_study(parse_study(TINY + "\n[execution]\nexecutor = 'slurm'\n"), "x.toml")
