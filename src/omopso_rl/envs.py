@@ -9,9 +9,20 @@ from functools import lru_cache
 
 import gymnasium as gym
 import mo_gymnasium  # noqa: F401  (registers the MO-Gymnasium ids)
+import mujoco
 import numpy as np
 
 from .errors import UserError
+
+
+def _ignore_mujoco_warning(message: str) -> None:
+    """MuJoCo's warnings are counted in ``MjData.warning`` (which the engines read); without a
+    handler MuJoCo also prints them and appends them to ``MUJOCO_LOG.TXT`` in the working
+    directory, once per unstable step."""
+
+
+if mujoco.get_mju_user_warning() is None:
+    mujoco.set_mju_user_warning(_ignore_mujoco_warning)
 
 # MO-Gymnasium gives no objective names; these follow each environment's docstring.
 OBJECTIVE_NAMES: dict[str, tuple[str, ...]] = {
