@@ -217,6 +217,8 @@ def test_package_reexports_the_algorithm():
         ({"c1": (2.0, 1.0)}, "c1"),
         ({"pop_size": 0}, "pop_size"),
         ({"archive": object()}, "archive"),
+        ({"pop_sise": 20}, "pop_sise"),
+        ({"variant": "classic", "inertia": (0.5, 0.1)}, "inertia"),
     ],
 )
 def test_bad_options_are_user_errors(options, message):
@@ -234,6 +236,13 @@ def test_unbounded_problem_is_a_user_error():
 
     with pytest.raises(UserError, match="bounds"):
         minimize(Unbounded(), OMOPSO(pop_size=4), ("n_gen", 2), seed=0)
+
+
+def test_epsilon_per_objective_must_match_the_objectives():
+    with pytest.raises(UserError, match="epsilon"):
+        minimize(CountingProblem(), OMOPSO(pop_size=4, epsilon=[0.1, 0.1, 0.1]), ("n_gen", 2))
+    res = minimize(CountingProblem(), OMOPSO(pop_size=4, epsilon=[0.1, 0.01]), ("n_gen", 2))
+    np.testing.assert_allclose(res.algorithm.epsilon, [0.1, 0.01])
 
 
 def test_parameters_dataclass_is_frozen():

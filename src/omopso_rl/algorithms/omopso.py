@@ -49,6 +49,21 @@ from ..operators import (
 
 VARIANTS = ("paper", "classic")
 
+# Keywords that go on to pymoo's Algorithm.
+ALGORITHM_KEYWORDS = frozenset(
+    {
+        "termination",
+        "display",
+        "callback",
+        "archive",
+        "return_least_infeasible",
+        "save_history",
+        "verbose",
+        "seed",
+        "evaluator",
+    }
+)
+
 Coefficient = float | tuple[float, float]
 
 
@@ -60,8 +75,9 @@ class OMOPSOParameters:
     ``"classic"`` the ``(low, high)`` of a uniform draw per particle and generation.
     ``c1``, ``c2``: a constant, or ``(low, high)`` drawn uniformly per particle and generation.
     ``mutation_probability``: per variable; ``None`` = ``1 / n_var``.
-    ``epsilon``: the additive ε of the ε-archive: a number, one per objective, or ``"auto"`` =
-    ``epsilon_fraction`` × the range of each objective over the archive and the new leaders.
+    ``epsilon``: the ε of the ε-archive (the side of its boxes under ``epsilon_rule="box"``):
+    a number, one per objective, or ``"auto"`` = ``epsilon_fraction`` × the range of each
+    objective over the archive and the solutions offered to it, recomputed at every update.
     ``archive_capacity`` / ``leaders_capacity``: ``math.inf`` = unbounded; leaders ``None`` =
     ``pop_size``.
     """
@@ -110,8 +126,10 @@ class OMOPSOParameters:
         """Raise ``UserError`` for a value out of range."""
         if not (isinstance(self.pop_size, int | np.integer) and self.pop_size >= 1):
             raise UserError(f"pop_size must be a positive integer, got {self.pop_size!r}")
-        if len(self.inertia) != 2:
-            raise UserError(f"inertia must be a pair of numbers, got {self.inertia!r}")
+        if len(self.inertia) != 2 or min(self.inertia) < 0:
+            raise UserError(f"inertia must be a pair of numbers >= 0, got {self.inertia!r}")
+        if self.variant == "classic" and self.inertia[0] > self.inertia[1]:
+            raise UserError(f"classic inertia is a range (low, high), got {self.inertia!r}")
         for name in ("c1", "c2"):
             value = getattr(self, name)
             low, high = (value, value) if np.isscalar(value) else tuple(value)
@@ -208,6 +226,9 @@ class OMOPSO(Algorithm):
         output=None,
         **kwargs: Any,
     ) -> None:
+        unknown = sorted(set(kwargs) - ALGORITHM_KEYWORDS)
+        if unknown:
+            raise UserError(f"unknown OMOPSO option(s): {', '.join(unknown)}")
         self._epsilon_archive: ArchivePopulation | None = None
         super().__init__(output=output or MultiObjectiveOutput(), **kwargs)
         if isinstance(epsilon, Sequence) and not isinstance(epsilon, str):
@@ -253,6 +274,11 @@ class OMOPSO(Algorithm):
         if not problem.has_bounds():
             raise UserError("OMOPSO needs a problem with lower and upper bounds (xl, xu)")
         self.xl, self.xu = (np.asarray(b, dtype=float) for b in problem.bounds())
+        epsilon = self.parameters.epsilon
+        if isinstance(epsilon, tuple) and len(epsilon) not in (1, problem.n_obj):
+            raise UserError(
+                f"epsilon has {len(epsilon)} values for a problem of {problem.n_obj} objectives"
+            )
         p = self.parameters.mutation_probability
         self.mutation_probability = 1.0 / problem.n_var if p is None else float(p)
         capacity = self.parameters.leaders_capacity
