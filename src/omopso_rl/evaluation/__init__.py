@@ -9,6 +9,10 @@ Every engine follows the same contract (:mod:`omopso_rl.seeding` for the seeds):
   reset until ``terminated`` or ``truncated`` (the time limit, or ``max_episode_steps``);
 - an episode whose simulation diverges (a non-finite observation or reward, or a MuJoCo
   instability warning) ends there, and its return is ``DIVERGED_RETURN`` in every objective.
+
+Engines: ``gym``, the reference (MO-Gymnasium's ``env.step``, one policy and one step at a
+time), and ``fast``, the default (all episodes of a call in lockstep, batched forward passes,
+MuJoCo stepped directly on ``workers`` threads); ``docs/engine.md`` describes and measures them.
 """
 
 from __future__ import annotations
@@ -52,7 +56,7 @@ class EvaluationSettings:
     activation: str = "tanh"
     max_episode_steps: int | None = None
     gamma: float = 1.0
-    engine: str = "gym"
+    engine: str = "fast"
     workers: int = 1
 
     def __post_init__(self) -> None:
@@ -77,9 +81,15 @@ def _gym_engine(settings: EvaluationSettings, weights: np.ndarray, seed: int) ->
     return evaluate(settings, weights, seed)
 
 
+def _fast_engine(settings: EvaluationSettings, weights: np.ndarray, seed: int) -> Evaluation:
+    from .fast_engine import evaluate
+
+    return evaluate(settings, weights, seed)
+
+
 # name -> engine; other engines register themselves here.
-ENGINES: dict[str, Engine] = {"gym": _gym_engine}
-DEFAULT_ENGINE = "gym"
+ENGINES: dict[str, Engine] = {"gym": _gym_engine, "fast": _fast_engine}
+DEFAULT_ENGINE = "fast"
 
 
 def evaluate(settings: EvaluationSettings, weights: np.ndarray, seed: int) -> Evaluation:

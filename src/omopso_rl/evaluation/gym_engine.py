@@ -20,7 +20,9 @@ def instability_count(env) -> int:
         return 0
     import mujoco
 
-    return sum(int(data.warning[getattr(mujoco.mjtWarning, w)].number) for w in _INSTABILITY_WARNINGS)
+    return sum(
+        int(data.warning[getattr(mujoco.mjtWarning, w)].number) for w in _INSTABILITY_WARNINGS
+    )
 
 
 def run_episode(env, spec: PolicySpec, layers, reset_seed: int, rng, gamma: float):

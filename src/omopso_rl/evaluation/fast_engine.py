@@ -1,0 +1,224 @@
+"""The fast engine: a whole population's episodes in lockstep, forward passes batched.
+
+One call runs every (policy, episode) pair of the call at once, as a *task*. At each time
+step the live tasks' observations go through the policy network together, one
+``np.matmul`` per layer over per-task weight stacks (shape ``(tasks, fan_in, fan_out)``,
+each task's slice the same matrix-vector product the reference computes, so the actions
+are bit-identical), then every live environment advances; finished episodes leave the
+batch. The paper's seven MuJoCo environments are stepped directly in MuJoCo
+(:mod:`.mujoco_direct`, on ``settings.workers`` threads); any other id runs the same loop
+over real environment objects. Results do not depend on the number of workers.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .. import envs
+from ..policies import ACTIVATIONS, PolicySpec
+from ..seeding import action_generator, episode_reset_seed
+from . import DIVERGED_RETURN, Evaluation, EvaluationSettings
+
+# Most real environment objects the generic path keeps at once.
+_MAX_ENVIRONMENT_OBJECTS = 64
+
+# Rebuild the weight stacks once fewer than this share of their rows is still live.
+_COMPACT_BELOW = 0.75
+
+
+class PopulationPolicy:
+    """The policies of all tasks as per-task weight stacks, compacted as tasks finish."""
+
+    def __init__(self, spec: PolicySpec, weights: np.ndarray, policy_of_task: np.ndarray):
+        self.spec = spec
+        self.weights = weights
+        self.policy_of_task = policy_of_task
+        self._rows = np.arange(len(policy_of_task))
+        self._layers = spec.unflatten(weights[policy_of_task])
+
+    def logits(self, tasks: np.ndarray, obs: np.ndarray) -> np.ndarray:
+        """``f_theta(s)`` of each task's policy for observations ``obs``, one row per task."""
+        if len(tasks) < _COMPACT_BELOW * len(self._rows):
+            self._rows = tasks
+            self._layers = self.spec.unflatten(self.weights[self.policy_of_task[tasks]])
+        position = None
+        if len(self._rows) == len(tasks):
+            h = obs[:, None, :]
+        else:  # rows of finished tasks stay in the stacks until the next compaction
+            position = np.searchsorted(self._rows, tasks)
+            h = np.zeros((len(self._rows), 1, obs.shape[1]))
+            h[position, 0] = obs
+        activation = ACTIVATIONS[self.spec.activation]
+        last = len(self._layers) - 1
+        for i, (w, b) in enumerate(self._layers):
+            h = np.matmul(h, w) + b[:, None, :]
+            if i < last:
+                h = activation(h)
+        return h[:, 0, :] if position is None else h[position, 0, :]
+
+
+class ActionUniforms:
+    """The uniform numbers of the discrete action heads: stream ``action_generator(seed, j)``."""
+
+    _CHUNK = 1024
+
+    def __init__(self, seed: int, episodes: int, limit: int | None):
+        self.generators = [action_generator(seed, j) for j in range(episodes)]
+        self.size = limit if limit is not None else self._CHUNK
+        self.table = np.stack([g.random(self.size) for g in self.generators])
+
+    def at(self, episode: np.ndarray, t: int) -> np.ndarray:
+        while t >= self.table.shape[1]:
+            more = np.stack([g.random(self._CHUNK) for g in self.generators])
+            self.table = np.concatenate([self.table, more], axis=1)
+        return self.table[episode, t]
+
+
+class EnvironmentObjects:
+    """The generic path: one real environment object per task, stepped in lockstep."""
+
+    def __init__(
+        self, settings: EvaluationSettings, n_tasks: int, first_env, spec: PolicySpec
+    ) -> None:
+        from .gym_engine import instability_count
+
+        self._instability_count = instability_count
+        self.envs = [first_env] + [
+            envs.make_env(settings.env_id, settings.max_episode_steps) for _ in range(n_tasks - 1)
+        ]
+        self.n_objectives = int(np.prod(first_env.unwrapped.reward_space.shape))
+        self.discrete = spec.action_type == "discrete"
+        self._warnings = np.zeros(n_tasks, dtype=np.int64)
+
+    def close(self) -> None:
+        for env in self.envs:
+            env.close()
+
+    def reset(self, ids: np.ndarray, reset_seeds: list[int]) -> np.ndarray:
+        rows = []
+        for k, seed in zip(ids, reset_seeds, strict=True):
+            obs, _ = self.envs[k].reset(seed=int(seed))
+            self._warnings[k] = self._instability_count(self.envs[k])
+            rows.append(np.ravel(np.asarray(obs, dtype=np.float64)))
+        return np.stack(rows)
+
+    def step(self, ids: np.ndarray, actions: np.ndarray):
+        obs_rows, rewards, done, unstable = [], [], [], []
+        for k, action in zip(ids, actions, strict=True):
+            env = self.envs[k]
+            obs, reward, terminated, truncated, _ = env.step(
+                int(action) if self.discrete else action
+            )
+            obs_rows.append(np.ravel(np.asarray(obs, dtype=np.float64)))
+            rewards.append(np.asarray(reward, dtype=np.float64))
+            done.append(terminated or truncated)
+            unstable.append(self._instability_count(env) > self._warnings[k])
+        return np.stack(obs_rows), np.stack(rewards), np.array(done), np.array(unstable)
+
+
+def run_lockstep(
+    simulation,
+    spec: PolicySpec,
+    weights: np.ndarray,
+    seed: int,
+    episodes: int,
+    limit: int | None,
+    gamma: float,
+) -> Evaluation:
+    """Run every (policy, episode) task to its end; the engine contract's returns."""
+    n_tasks = len(weights) * episodes
+    episode_of_task = np.tile(np.arange(episodes), len(weights))
+    policy = PopulationPolicy(spec, weights, np.repeat(np.arange(len(weights)), episodes))
+    discrete = spec.action_type == "discrete"
+    uniforms = ActionUniforms(seed, episodes, limit) if discrete else None
+
+    live = np.arange(n_tasks)
+    reset_seeds = [episode_reset_seed(seed, j) for j in range(episodes)]
+    obs = simulation.reset(live, [reset_seeds[j] for j in episode_of_task])
+    returns = np.empty((n_tasks, simulation.n_objectives))
+    total = np.zeros_like(returns)  # the live tasks' returns so far, in the order of ``live``
+    diverged = np.zeros(n_tasks, dtype=bool)
+    # every task starts at step 0, so one discount (gamma ** t, by repeated products) serves all
+    discount = 1.0
+    steps = t = 0
+    with np.errstate(all="ignore"):
+        while live.size:
+            logits = policy.logits(live, obs)
+            u = uniforms.at(episode_of_task[live], t) if discrete else None
+            actions = spec.actions(logits, u)
+            obs, reward, done, unstable = simulation.step(live, actions)
+            t += 1
+            steps += live.size
+            total += discount * reward
+            discount *= gamma
+            bad = unstable | ~np.isfinite(reward).all(axis=1) | ~np.isfinite(obs).all(axis=1)
+            finished = bad | done
+            if limit is not None and t >= limit:
+                finished[:] = True
+            if finished.any():
+                total[bad] = DIVERGED_RETURN
+                diverged[live[bad]] = True
+                returns[live[finished]] = total[finished]
+                keep = ~finished
+                live, total, obs = live[keep], total[keep], obs[keep]
+    return Evaluation(
+        returns=returns.reshape(len(weights), episodes, -1),
+        steps=int(steps),
+        diverged=int(diverged.sum()),
+    )
+
+
+def evaluate(settings: EvaluationSettings, weights: np.ndarray, seed: int) -> Evaluation:
+    """Evaluate each policy on ``settings.episodes`` seeded episodes, all in one lockstep run."""
+    from .mujoco_direct import DirectSimulation, direct_family
+
+    n_tasks = len(weights) * settings.episodes
+    if n_tasks == 0:
+        n_objectives = envs.describe(settings.env_id)[2]
+        return Evaluation(returns=np.zeros((0, settings.episodes, n_objectives)), steps=0)
+    family = direct_family(settings.env_id)
+    if family is not None:
+        spec = PolicySpec.from_spaces(
+            family.env.observation_space,
+            family.env.action_space,
+            settings.hidden,
+            settings.activation,
+        )
+        simulation = DirectSimulation(family, n_tasks, settings.workers)
+        limit = envs.episode_limit(settings.env_id, settings.max_episode_steps)
+        try:
+            return run_lockstep(
+                simulation, spec, weights, seed, settings.episodes, limit, settings.gamma
+            )
+        finally:
+            simulation.close()
+    env = envs.make_env(settings.env_id, settings.max_episode_steps)
+    spec = PolicySpec.from_spaces(
+        env.observation_space, env.action_space, settings.hidden, settings.activation
+    )
+    # Real environment objects, truncated by their own time limits; at most
+    # _MAX_ENVIRONMENT_OBJECTS of them at once, policies taken in groups.
+    group = max(1, _MAX_ENVIRONMENT_OBJECTS // settings.episodes)
+    simulation = EnvironmentObjects(
+        settings, min(len(weights), group) * settings.episodes, env, spec
+    )
+    try:
+        parts = [
+            run_lockstep(
+                simulation,
+                spec,
+                weights[i : i + group],
+                seed,
+                settings.episodes,
+                None,
+                settings.gamma,
+            )
+            for i in range(0, len(weights), group)
+        ]
+    finally:
+        simulation.close()
+    return Evaluation(
+        returns=np.concatenate([p.returns for p in parts]),
+        steps=sum(p.steps for p in parts),
+        diverged=sum(p.diverged for p in parts),
+    )
