@@ -291,7 +291,16 @@ class Walker2d(Family):
         return vec, ~healthy & env._terminate_when_unhealthy
 
 
-class HalfCheetah(Family):
+class ForwardAndEnergy(Family):
+    """Families rewarded with [x velocity, -control cost], without termination."""
+
+    def reward(self, f, before, actions):
+        x_velocity = (f["qpos"][:, 0] - before) / self.dt
+        vec = np.stack([x_velocity, self.control_cost_ratio(actions)], axis=1).astype(np.float32)
+        return vec, np.zeros(len(vec), dtype=bool)
+
+
+class HalfCheetah(ForwardAndEnergy):
     """mo-halfcheetah-v5: no termination."""
 
     def reset_state(self, np_random):
@@ -303,22 +312,12 @@ class HalfCheetah(Family):
     def observe(self, f):
         return np.concatenate([f["qpos"][:, 1:], f["qvel"]], axis=1)
 
-    def reward(self, f, before, actions):
-        x_velocity = (f["qpos"][:, 0] - before) / self.dt
-        vec = np.stack([x_velocity, self.control_cost_ratio(actions)], axis=1).astype(np.float32)
-        return vec, np.zeros(len(vec), dtype=bool)
 
-
-class Swimmer(Family):
+class Swimmer(ForwardAndEnergy):
     """mo-swimmer-v5: no termination."""
 
     def observe(self, f):
         return np.concatenate([f["qpos"][:, 2:], f["qvel"]], axis=1)
-
-    def reward(self, f, before, actions):
-        x_velocity = (f["qpos"][:, 0] - before) / self.dt
-        vec = np.stack([x_velocity, self.control_cost_ratio(actions)], axis=1).astype(np.float32)
-        return vec, np.zeros(len(vec), dtype=bool)
 
 
 class Ant(Family):
