@@ -18,9 +18,9 @@ from dataclasses import asdict, dataclass, field
 from importlib.metadata import PackageNotFoundError, version
 
 import numpy as np
-from pymoo.util.nds.non_dominated_sorting import find_non_dominated
 
 from .algorithms.registry import check_algorithm, make_algorithm
+from .archive import non_dominated
 from .errors import UserError
 from .evaluation import DEFAULT_ENGINE
 from .problem import make_problem
@@ -72,9 +72,7 @@ def package_versions() -> dict[str, str]:
 
 def front_of(F: np.ndarray, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The non-dominated rows of minimised objectives ``F`` and their ``X`` (pymoo order)."""
-    if len(F) == 0:
-        return F, X
-    keep = find_non_dominated(F)
+    keep = non_dominated(F)
     return F[keep], X[keep]
 
 

@@ -33,6 +33,7 @@ from .envs import check_env_id
 from .errors import UserError
 from .evaluation import DEFAULT_ENGINE, ENGINES, EvaluationSettings
 from .executors import EXECUTORS, JobFailure, make_executor
+from .policies import PolicySpec
 from .runfolder import is_partial, load_run, write_run
 from .runner import RunSpec
 from .runner import run as run_spec
@@ -302,12 +303,7 @@ def _check_run_settings(study: Study, source: str) -> None:
             gamma=spec.gamma,
             engine=spec.engine,
         )
-        from .policies import ACTIVATIONS
-
-        if study.activation not in ACTIVATIONS:
-            raise UserError(
-                f"unknown activation {study.activation!r}; choose one of {', '.join(ACTIVATIONS)}"
-            )
+        PolicySpec(1, "continuous", 1, study.hidden, study.activation)  # checks both
         for name in study.algorithms:
             make_algorithm(name, study.pop_size, 2, study.algorithm_options.get(name, {}))
     except UserError as error:
