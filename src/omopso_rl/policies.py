@@ -20,6 +20,7 @@ alternatives.
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass
+from functools import cached_property
 
 import gymnasium as gym
 import numpy as np
@@ -133,6 +134,12 @@ class PolicySpec:
             layers.append((w, b))
         return layers
 
+    @cached_property
+    def _bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """``low`` and ``high - low`` as arrays (continuous actions)."""
+        low, high = np.asarray(self.action_low), np.asarray(self.action_high)
+        return low, high - low
+
     def flatten(self, layers: list[tuple[np.ndarray, np.ndarray]]) -> np.ndarray:
         """The inverse of :meth:`unflatten`."""
         parts = []
@@ -165,9 +172,8 @@ class PolicySpec:
         exceeds ``uniforms`` (one uniform number in [0, 1) per row of ``logits``).
         """
         if self.action_type == "continuous":
-            low = np.asarray(self.action_low)
-            high = np.asarray(self.action_high)
-            return low + (high - low) * sigmoid(logits)
+            low, span = self._bounds
+            return low + span * sigmoid(logits)
         probabilities = softmax(logits)
         cdf = np.cumsum(probabilities, axis=-1)
         u = np.asarray(uniforms)[..., None] * cdf[..., -1:]

@@ -28,6 +28,12 @@ from ..errors import UserError
 DIVERGED_RETURN = -1.0e6
 
 
+def diverged(obs: np.ndarray, reward: np.ndarray, unstable: np.ndarray) -> np.ndarray:
+    """Rows (episodes) that diverged at this step: unstable, or a non-finite observation
+    or reward."""
+    return unstable | ~np.isfinite(reward).all(axis=1) | ~np.isfinite(obs).all(axis=1)
+
+
 @dataclass
 class Evaluation:
     """What one engine call measured."""

@@ -17,13 +17,16 @@ import numpy as np
 from .. import envs
 from ..policies import ACTIVATIONS, PolicySpec
 from ..seeding import action_generator, episode_reset_seed
-from . import DIVERGED_RETURN, Evaluation, EvaluationSettings
+from . import DIVERGED_RETURN, Evaluation, EvaluationSettings, diverged
 
 # Most real environment objects the generic path keeps at once.
 _MAX_ENVIRONMENT_OBJECTS = 64
 
-# Rebuild the weight stacks once fewer than this share of their rows is still live.
+# Rebuild the weight stacks once fewer than this share of their rows is still live, or at
+# every change once they hold this few rows (a small copy, and the forward pass then needs
+# no scatter and gather).
 _COMPACT_BELOW = 0.75
+_SMALL = 64
 
 
 class PopulationPolicy:
@@ -33,27 +36,33 @@ class PopulationPolicy:
         self.spec = spec
         self.weights = weights
         self.policy_of_task = policy_of_task
-        self._rows = np.arange(len(policy_of_task))
-        self._layers = spec.unflatten(weights[policy_of_task])
+        self.activation = ACTIVATIONS[spec.activation]
+        self._stack(np.arange(len(policy_of_task)))
+
+    def _stack(self, tasks: np.ndarray) -> None:
+        self._rows = tasks
+        layers = self.spec.unflatten(self.weights[self.policy_of_task[tasks]])
+        self._layers = [(w, b[:, None, :]) for w, b in layers]
 
     def logits(self, tasks: np.ndarray, obs: np.ndarray) -> np.ndarray:
         """``f_theta(s)`` of each task's policy for observations ``obs``, one row per task."""
-        if len(tasks) < _COMPACT_BELOW * len(self._rows):
-            self._rows = tasks
-            self._layers = self.spec.unflatten(self.weights[self.policy_of_task[tasks]])
+        rows = len(self._rows)
+        if len(tasks) != rows and (len(tasks) < _COMPACT_BELOW * rows or rows <= _SMALL):
+            self._stack(tasks)
+            rows = len(tasks)
         position = None
-        if len(self._rows) == len(tasks):
+        if rows == len(tasks):
             h = obs[:, None, :]
         else:  # rows of finished tasks stay in the stacks until the next compaction
             position = np.searchsorted(self._rows, tasks)
-            h = np.zeros((len(self._rows), 1, obs.shape[1]))
+            h = np.zeros((rows, 1, obs.shape[1]))
             h[position, 0] = obs
-        activation = ACTIVATIONS[self.spec.activation]
         last = len(self._layers) - 1
         for i, (w, b) in enumerate(self._layers):
-            h = np.matmul(h, w) + b[:, None, :]
+            h = np.matmul(h, w)
+            h += b
             if i < last:
-                h = activation(h)
+                h = self.activation(h)
         return h[:, 0, :] if position is None else h[position, 0, :]
 
 
@@ -113,7 +122,8 @@ class EnvironmentObjects:
             rewards.append(np.asarray(reward, dtype=np.float64))
             done.append(terminated or truncated)
             unstable.append(self._instability_count(env) > self._warnings[k])
-        return np.stack(obs_rows), np.stack(rewards), np.array(done), np.array(unstable)
+        obs, reward = np.stack(obs_rows), np.stack(rewards)
+        return obs, reward, np.array(done), diverged(obs, reward, np.array(unstable))
 
 
 def run_lockstep(
@@ -146,12 +156,11 @@ def run_lockstep(
             logits = policy.logits(live, obs)
             u = uniforms.at(episode_of_task[live], t) if discrete else None
             actions = spec.actions(logits, u)
-            obs, reward, done, unstable = simulation.step(live, actions)
+            obs, reward, done, bad = simulation.step(live, actions)
             t += 1
             steps += live.size
             total += discount * reward
             discount *= gamma
-            bad = unstable | ~np.isfinite(reward).all(axis=1) | ~np.isfinite(obs).all(axis=1)
             finished = bad | done
             if limit is not None and t >= limit:
                 finished[:] = True
@@ -184,8 +193,8 @@ def evaluate(settings: EvaluationSettings, weights: np.ndarray, seed: int) -> Ev
             settings.hidden,
             settings.activation,
         )
-        simulation = DirectSimulation(family, n_tasks, settings.workers)
         limit = envs.episode_limit(settings.env_id, settings.max_episode_steps)
+        simulation = DirectSimulation(family, n_tasks, settings.workers)
         try:
             return run_lockstep(
                 simulation, spec, weights, seed, settings.episodes, limit, settings.gamma

@@ -31,8 +31,9 @@ import mujoco.batch
 import numpy as np
 from gymnasium.utils import seeding
 
-_INSTABILITY_WARNINGS = ("mjWARN_BADQACC", "mjWARN_BADQPOS", "mjWARN_BADQVEL")
-_WARNING_IDS = [int(getattr(mujoco.mjtWarning, name)) for name in _INSTABILITY_WARNINGS]
+from . import diverged, kernels
+
+_WARNING_IDS = list(kernels.INSTABILITY_WARNINGS)
 _STAGE_NONE = int(mujoco.mjtStage.mjSTAGE_NONE)
 
 
@@ -50,8 +51,9 @@ class BatchPhysics:
         self.ctrl = self.batch.bind("ctrl")
         self.field = {name: self.batch.bind(name) for name in fields}
         self.field["qpos"], self.field["qvel"] = self.qpos, self.qvel
-        self._number = self.batch.warning[:, :, 1]  # mjWarningStat is (lastinfo, number)
-        self._after_reset = np.zeros(nsim, dtype=np.int64)
+        self.warning = self.batch.warning  # (nsim, mjNWARNING, 2): mjWarningStat's fields
+        self._number = self.warning[:, :, 1]  # (lastinfo, number): the counters
+        self.after_reset = np.zeros(nsim, dtype=np.int64)
 
     def reset(self, ids: np.ndarray, qpos: np.ndarray, qvel: np.ndarray) -> None:
         """``mj_resetData``, then ``set_state(qpos, qvel)`` (which ends with ``mj_forward``)."""
@@ -60,15 +62,19 @@ class BatchPhysics:
         self.qpos[ids] = qpos
         self.qvel[ids] = qvel
         self.batch.forward(ids)
-        self._after_reset[ids] = self._warning_count(ids)
+        self.after_reset[ids] = self._warning_count(ids)
+
+    def advance(self, ids: np.ndarray, ctrl: np.ndarray, nstep: int) -> None:
+        """Apply ``ctrl`` for ``nstep`` substeps (``ids``: int32)."""
+        self.ctrl[ids] = ctrl
+        self.batch.step(ids, nstep=nstep)
 
     def step(self, ids: np.ndarray, ctrl: np.ndarray, nstep: int) -> np.ndarray:
         """Apply ``ctrl`` for ``nstep`` substeps; True where the simulation became unstable."""
         ids = _ids32(ids)
-        self.ctrl[ids] = ctrl
-        self.batch.step(ids, nstep=nstep)
+        self.advance(ids, ctrl, nstep)
         # as the reference: any instability warning since the reset
-        return self._warning_count(ids) > self._after_reset[ids]
+        return self._warning_count(ids) > self.after_reset[ids]
 
     def _warning_count(self, ids: np.ndarray) -> np.ndarray:
         return self._number[ids][:, _WARNING_IDS].sum(axis=1)
@@ -147,6 +153,8 @@ class Family:
 
     fields: tuple[str, ...] = ()  # derived MjData fields the observation or reward reads
     needs_contact_forces = False
+    # the compiled step of :mod:`.kernels` (state-only families on BatchPhysics), or None
+    kernel = None
 
     def __init__(self, env) -> None:
         self.env = env
@@ -186,6 +194,10 @@ class Family:
         """``info["reward_ctrl"] / ctrl_cost_weight``, in the environment's operation order."""
         weight = self.env._ctrl_cost_weight
         return -(weight * np.sum(np.square(actions), axis=-1)) / weight
+
+    def kernel_parameters(self) -> tuple:
+        """The arguments of :attr:`kernel` after its common ones."""
+        raise NotImplementedError
 
 
 def _weak(values: np.ndarray) -> np.ndarray:
@@ -273,6 +285,27 @@ class Hopper(Family):
         vec += survive[:, None]
         return vec, ~healthy & env._terminate_when_unhealthy
 
+    kernel = staticmethod(kernels.hopper)
+
+    def kernel_parameters(self):
+        env = self.env
+        (min_state, max_state), (min_z, max_z) = env._healthy_state_range, env._healthy_z_range
+        min_angle, max_angle = env._healthy_angle_range
+        return (
+            float(self.dt),
+            float(env._ctrl_cost_weight),
+            float(self.init_qpos[1]),
+            float(min_state),
+            float(max_state),
+            float(min_z),
+            float(max_z),
+            float(min_angle),
+            float(max_angle),
+            float(env._healthy_reward),
+            bool(env._terminate_when_unhealthy),
+            bool(env._cost_objective),
+        )
+
 
 class Walker2d(Family):
     """mo-walker2d-v5."""
@@ -290,14 +323,41 @@ class Walker2d(Family):
         vec += (healthy * env._healthy_reward)[:, None]
         return vec, ~healthy & env._terminate_when_unhealthy
 
+    kernel = staticmethod(kernels.walker2d)
+
+    def kernel_parameters(self):
+        env = self.env
+        (min_z, max_z), (min_angle, max_angle) = env._healthy_z_range, env._healthy_angle_range
+        return (
+            float(self.dt),
+            float(env._ctrl_cost_weight),
+            float(min_z),
+            float(max_z),
+            float(min_angle),
+            float(max_angle),
+            float(env._healthy_reward),
+            bool(env._terminate_when_unhealthy),
+        )
+
 
 class ForwardAndEnergy(Family):
-    """Families rewarded with [x velocity, -control cost], without termination."""
+    """Families rewarded with [x velocity, -control cost], without termination; their
+    observation is ``qpos[skip:]`` and ``qvel``."""
+
+    skip = 1
+
+    def observe(self, f):
+        return np.concatenate([f["qpos"][:, self.skip :], f["qvel"]], axis=1)
 
     def reward(self, f, before, actions):
         x_velocity = (f["qpos"][:, 0] - before) / self.dt
         vec = np.stack([x_velocity, self.control_cost_ratio(actions)], axis=1).astype(np.float32)
         return vec, np.zeros(len(vec), dtype=bool)
+
+    kernel = staticmethod(kernels.forward_and_energy)
+
+    def kernel_parameters(self):
+        return (float(self.dt), float(self.env._ctrl_cost_weight), self.skip)
 
 
 class HalfCheetah(ForwardAndEnergy):
@@ -309,15 +369,11 @@ class HalfCheetah(ForwardAndEnergy):
         qvel = self.init_qvel + scale * np_random.standard_normal(self.model.nv)
         return qpos, qvel
 
-    def observe(self, f):
-        return np.concatenate([f["qpos"][:, 1:], f["qvel"]], axis=1)
-
 
 class Swimmer(ForwardAndEnergy):
     """mo-swimmer-v5: no termination."""
 
-    def observe(self, f):
-        return np.concatenate([f["qpos"][:, 2:], f["qvel"]], axis=1)
+    skip = 2
 
 
 class Ant(Family):
@@ -473,6 +529,10 @@ class DirectSimulation:
         self.n_objectives = family.n_objectives
         backend = ThreadedPhysics if family.needs_contact_forces else BatchPhysics
         self.physics = backend(family.model, n_tasks, workers, family.fields)
+        self._kernel = family.kernel if backend is BatchPhysics else None
+        if self._kernel is not None:
+            self._parameters = family.kernel_parameters()
+            self._x_before = np.zeros(n_tasks)  # each row's x position before its next step
 
     def close(self) -> None:
         close = getattr(self.physics, "close", None)
@@ -491,18 +551,36 @@ class DirectSimulation:
         qpos = np.stack([starts[s][0] for s in reset_seeds])
         qvel = np.stack([starts[s][1] for s in reset_seeds])
         self.physics.reset(ids, qpos, qvel)
-        return self.family.observe(self._fields(ids))
+        fields = self._fields(ids)
+        if self._kernel is not None:
+            self._x_before[ids] = self.family.before_step(fields)
+        return self.family.observe(fields)
 
     def step(self, ids: np.ndarray, actions: np.ndarray):
-        """(observations, float64 rewards, done, unstable) for tasks ``ids`` after ``actions``."""
+        """(observations, float64 rewards, terminated, bad) for tasks ``ids`` after
+        ``actions``; ``bad``: unstable, or a non-finite observation or reward."""
         family = self.family
-        before = family.before_step(self._fields(ids))
         ctrl = family.controls(actions)
+        if self._kernel is not None:
+            rows, physics = _ids32(ids), self.physics
+            physics.advance(rows, ctrl, family.frame_skip)
+            return self._kernel(
+                physics.qpos,
+                physics.qvel,
+                physics.warning,
+                physics.after_reset,
+                rows,
+                ctrl,
+                self._x_before,
+                *self._parameters,
+            )
+        before = family.before_step(self._fields(ids))
         unstable = self.physics.step(ids, ctrl, family.frame_skip)
         fields = self._fields(ids)
         obs = family.observe(fields)
         reward, terminated = family.reward(fields, before, ctrl)
-        return obs, reward.astype(np.float64), terminated, unstable
+        reward = reward.astype(np.float64)
+        return obs, reward, terminated, diverged(obs, reward, unstable)
 
 
 @lru_cache(maxsize=32)
