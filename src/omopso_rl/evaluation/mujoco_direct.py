@@ -23,6 +23,8 @@ Two physics backends advance the episodes in lockstep:
 
 from __future__ import annotations
 
+import ctypes
+import os
 from concurrent.futures import ThreadPoolExecutor
 from functools import lru_cache
 
@@ -34,6 +36,26 @@ from gymnasium.utils import seeding
 from . import diverged, kernels
 
 _WARNING_IDS = list(kernels.INSTABILITY_WARNINGS)
+
+
+def _holding_the_gil(name: str):
+    """MuJoCo's C function ``name`` called without releasing the GIL, or the binding's.
+
+    The bindings release the GIL around every call; for a call of a microsecond on a worker
+    thread, winning it back from the other workers costs far more than the call (the
+    environment's ``mj_rnePostConstraint`` after each step).
+    """
+    binding = getattr(mujoco, name)
+    path = os.path.join(os.path.dirname(mujoco.__file__), f"libmujoco.so.{mujoco.__version__}")
+    try:
+        function = getattr(ctypes.PyDLL(path), name)
+    except (OSError, AttributeError):
+        return binding
+    function.argtypes, function.restype = (ctypes.c_void_p, ctypes.c_void_p), None
+    return lambda model, data: function(model._address, data._address)
+
+
+_rne_post_constraint = _holding_the_gil("mj_rnePostConstraint")
 _STAGE_NONE = int(mujoco.mjtStage.mjSTAGE_NONE)
 
 
@@ -54,6 +76,8 @@ class BatchPhysics:
         self.warning = self.batch.warning  # (nsim, mjNWARNING, 2): mjWarningStat's fields
         self._number = self.warning[:, :, 1]  # (lastinfo, number): the counters
         self.after_reset = np.zeros(nsim, dtype=np.int64)
+        core = getattr(self.batch, "_b", None)  # the C++ batch behind mujoco.batch.Batch
+        self._step = getattr(core, "step", None) if hasattr(self.batch, "_check") else None
 
     def reset(self, ids: np.ndarray, qpos: np.ndarray, qvel: np.ndarray) -> None:
         """``mj_resetData``, then ``set_state(qpos, qvel)`` (which ends with ``mj_forward``)."""
@@ -65,9 +89,14 @@ class BatchPhysics:
         self.after_reset[ids] = self._warning_count(ids)
 
     def advance(self, ids: np.ndarray, ctrl: np.ndarray, nstep: int) -> None:
-        """Apply ``ctrl`` for ``nstep`` substeps (``ids``: int32)."""
+        """Apply ``ctrl`` for ``nstep`` substeps (``ids``: sorted unique int32)."""
         self.ctrl[ids] = ctrl
-        self.batch.step(ids, nstep=nstep)
+        if self._step is None:
+            self.batch.step(ids, nstep=nstep)
+        # Batch.step's argument checks cost as much as a few episodes' physics at a few
+        # live episodes; the ids here are valid by construction, failures are still raised
+        elif failures := self._step(ids, nstep, _STAGE_NONE):
+            self.batch._check(ids, failures)
 
     def step(self, ids: np.ndarray, ctrl: np.ndarray, nstep: int) -> np.ndarray:
         """Apply ``ctrl`` for ``nstep`` substeps; True where the simulation became unstable."""
@@ -97,7 +126,8 @@ class ThreadedPhysics:
         template = self.datas[0]
         self.field = {name: np.zeros((nsim, *getattr(template, name).shape)) for name in names}
         self.qpos, self.qvel = self.field["qpos"], self.field["qvel"]
-        self._names = names
+        # each scratch object's views of those fields, made once
+        self._views = {id(d): [(self.field[n], getattr(d, n)) for n in names] for d in self.datas}
         self._unstable = np.zeros(nsim, dtype=bool)
         self._pool = ThreadPoolExecutor(workers - 1) if workers > 1 else None
 
@@ -107,8 +137,8 @@ class ThreadedPhysics:
 
     def _save(self, data: mujoco.MjData, k: int) -> None:
         mujoco.mj_getState(self.model, data, self.state[k], self._STATE)
-        for name in self._names:
-            self.field[name][k] = getattr(data, name)
+        for rows, view in self._views[id(data)]:
+            rows[k] = view
 
     def _reset_some(self, data, work, ids, qpos, qvel) -> None:
         for i in work:
@@ -126,8 +156,8 @@ class ThreadedPhysics:
             data.ctrl[:] = ctrl[i]
             # the counters are the scratch object's, not the episode's: count from zero
             number[_WARNING_IDS] = 0
-            mujoco.mj_step(model, data, nstep=nstep)
-            mujoco.mj_rnePostConstraint(model, data)
+            mujoco.mj_step(model, data, nstep=nstep)  # the only call that lets the GIL go
+            _rne_post_constraint(model, data)
             self._unstable[k] = number[_WARNING_IDS].any()
             self._save(data, k)
 
