@@ -243,7 +243,7 @@ def main() -> None:
     parser.add_argument("--workers", type=int, default=None, help="engine workers (default: cores)")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument(
-        "--repeats", type=int, default=3, help="report the best of at least this many"
+        "--repeats", type=int, default=5, help="report the best of at least this many"
     )
     parser.add_argument(
         "--processes",

@@ -8,7 +8,9 @@ the same comparisons. Parameters (cost weights, healthy ranges, reset noise, fra
 model) are read from a real environment object built with the registration's keyword
 arguments, so ids registered with other kwargs are reproduced too; a configuration a
 family does not cover (e.g. an observation flag switched off) makes :func:`direct_family`
-return ``None`` and the engine falls back to stepping real environment objects.
+return ``None`` and the engine falls back to stepping real environment objects. Families
+on ``Batch`` whose step reads only ``qpos`` and ``qvel`` also name a compiled
+:attr:`Family.kernel` (:mod:`.kernels`) that the engine runs instead of their numpy methods.
 
 Two physics backends advance the episodes in lockstep:
 
@@ -18,7 +20,7 @@ Two physics backends advance the episodes in lockstep:
 - :class:`ThreadedPhysics`, for observations that need ``mj_rnePostConstraint``
   (``cfrc_ext`` of Ant and Humanoid), which ``Batch`` does not compute: per-thread
   ``MjData`` scratch objects loaded from and saved to ``mjSTATE_INTEGRATION`` rows, stepped
-  from Python threads (``mj_step`` releases the GIL).
+  from Python threads (``mj_step`` releases the GIL, nothing else here does).
 """
 
 from __future__ import annotations
@@ -36,6 +38,12 @@ from gymnasium.utils import seeding
 from . import diverged, kernels
 
 _WARNING_IDS = list(kernels.INSTABILITY_WARNINGS)
+# the same counters as a slice where they are adjacent (cheaper per episode)
+_WARNINGS = (
+    slice(_WARNING_IDS[0], _WARNING_IDS[-1] + 1)
+    if _WARNING_IDS == list(range(_WARNING_IDS[0], _WARNING_IDS[-1] + 1))
+    else _WARNING_IDS
+)
 
 
 def _holding_the_gil(name: str):
@@ -155,16 +163,16 @@ class ThreadedPhysics:
             mujoco.mj_setState(model, data, self.state[k], self._STATE)
             data.ctrl[:] = ctrl[i]
             # the counters are the scratch object's, not the episode's: count from zero
-            number[_WARNING_IDS] = 0
+            number[_WARNINGS] = 0
             mujoco.mj_step(model, data, nstep=nstep)  # the only call that lets the GIL go
             _rne_post_constraint(model, data)
-            self._unstable[k] = number[_WARNING_IDS].any()
+            self._unstable[k] = number[_WARNINGS].any()
             self._save(data, k)
 
     def _map(self, fn, ids, *arrays) -> None:
         """``fn`` over the episodes ``ids`` on every thread; each thread takes the next
         episode when it is free (the shared iterator), so uneven episodes balance out."""
-        work = iter(range(len(ids)))
+        work, ids = iter(range(len(ids))), ids.tolist()
         futures = [self._pool.submit(fn, data, work, ids, *arrays) for data in self.datas[1:]]
         fn(self.datas[0], work, ids, *arrays)
         for future in futures:
