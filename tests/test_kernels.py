@@ -81,3 +81,24 @@ def test_instability_warnings_are_mujocos_bad_state_warnings():
 
     names = {mujoco.mjtWarning(w).name for w in INSTABILITY_WARNINGS}
     assert names == {"mjWARN_BADQACC", "mjWARN_BADQPOS", "mjWARN_BADQVEL"}
+
+
+def test_contact_forces_called_holding_the_gil_are_the_bindings():
+    import mujoco
+
+    from omopso_rl.evaluation.mujoco_direct import _rne_post_constraint
+
+    family = direct_family("mo-ant-v5")
+    model, rng = family.model, np.random.default_rng(3)
+    ours, theirs = mujoco.MjData(model), mujoco.MjData(model)
+    for data in (ours, theirs):
+        data.qpos[:] = family.init_qpos
+    for _ in range(20):  # falling onto the floor: contact forces
+        ctrl = rng.uniform(-1, 1, model.nu)
+        for data in (ours, theirs):
+            data.ctrl[:] = ctrl
+            mujoco.mj_step(model, data, nstep=family.frame_skip)
+        _rne_post_constraint(model, ours)
+        mujoco.mj_rnePostConstraint(model, theirs)
+        np.testing.assert_array_equal(ours.cfrc_ext, theirs.cfrc_ext)
+    assert np.abs(ours.cfrc_ext).max() > 0

@@ -55,9 +55,11 @@ def _holding_the_gil(name: str):
     """
     binding = getattr(mujoco, name)
     path = os.path.join(os.path.dirname(mujoco.__file__), f"libmujoco.so.{mujoco.__version__}")
+    if not (hasattr(mujoco.MjModel, "_address") and hasattr(mujoco.MjData, "_address")):
+        return binding
     try:
         function = getattr(ctypes.PyDLL(path), name)
-    except (OSError, AttributeError):
+    except (OSError, AttributeError):  # another platform's library name, or another MuJoCo
         return binding
     function.argtypes, function.restype = (ctypes.c_void_p, ctypes.c_void_p), None
     return lambda model, data: function(model._address, data._address)
