@@ -2,7 +2,8 @@
 
 For every environment of the study file, one short job (a population of random policies for
 two generations, one worker, the study's engine) measures environment steps per second on one
-core and the mean episode length of random policies. The study's cost follows:
+core and the mean episode length of random policies (timed the second time, as a study
+worker process runs many jobs). The study's cost follows:
 
     steps of one job = pop_size × (generations + 1) × episodes × episode length
     core-hours       = Σ over jobs of steps / (steps per second per core) / 3600
@@ -36,6 +37,7 @@ def measure(env_id: str, pop_size: int, engine: str, max_episode_steps: int | No
         workers=1,
         max_episode_steps=max_episode_steps,
     )
+    run(spec)  # once untimed: the process's one-time costs (imports, compiled kernels, caches)
     start = time.perf_counter()
     record = run(spec)
     wall = time.perf_counter() - start
