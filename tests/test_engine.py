@@ -162,3 +162,24 @@ def test_an_empty_population_gives_empty_returns():
         reference, fast = both_engines(env_id, random_weights(env_id, 0), workers=2, episodes=2)
         assert fast.returns.shape == reference.returns.shape == (0, 2, describe(env_id)[2])
         assert fast.steps == reference.steps == 0
+
+
+@pytest.mark.parametrize("direct_step", [True, False])
+def test_a_mujoco_error_in_a_batch_step_is_raised(direct_step):
+    # a model whose arena is too small for its contacts: MuJoCo fails within a few steps
+    import mujoco
+    import mujoco.batch
+
+    from omopso_rl.evaluation.mujoco_direct import BatchPhysics, direct_family
+
+    family = direct_family("mo-hopper-v5")
+    spec = mujoco.MjSpec.from_file(family.env.fullpath)
+    spec.memory = 3000
+    physics = BatchPhysics(spec.compile(), 4, 2, ())
+    if not direct_step:  # the public Batch.step, the fallback
+        physics._step = None
+    ids = np.arange(4, dtype=np.int32)
+    physics.reset(ids, np.tile(family.init_qpos, (4, 1)), np.zeros((4, family.model.nv)))
+    with pytest.raises(mujoco.batch.SimulationError, match="out of memory"):
+        for _ in range(50):
+            physics.advance(ids, np.ones((4, family.model.nu)), family.frame_skip)
