@@ -49,19 +49,12 @@ def test_kernel_matches_the_numpy_family_bit_for_bit(env_id):
     reward, terminated = family.reward(fields, x_before[rows], ctrl)
     reward = reward.astype(np.float64)
     obs = family.observe(fields)
-    unstable = physics.warning[rows][:, list(INSTABILITY_WARNINGS), 1].sum(axis=1) > 0
+    unstable = physics._warning_count(rows) > physics.after_reset[rows]
     expected_bad = diverged(obs, reward, unstable)
 
     after = x_before.copy()
     got_obs, got_reward, got_done, got_bad = family.kernel(
-        physics.qpos,
-        physics.qvel,
-        physics.warning,
-        physics.after_reset,
-        rows,
-        ctrl,
-        after,
-        *family.kernel_parameters(),
+        *physics.kernel_inputs(), rows, ctrl, after, *family.kernel_parameters()
     )
     np.testing.assert_array_equal(got_obs, obs)
     np.testing.assert_array_equal(got_reward, reward)

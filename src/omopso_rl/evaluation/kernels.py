@@ -11,8 +11,9 @@ by the clips. ``tests/test_kernels.py`` checks the results bit for bit against t
 methods.
 
 Every kernel takes ``(qpos, qvel, warnings, after_reset, rows, ctrl, x_before)`` first: the
-batch's state views and warning counters, the live rows, the controls just applied, and the
-x position of each row before the step, which the kernel replaces by the new one.
+batch's state views and warning counters (``BatchPhysics.kernel_inputs``), the live rows, the
+controls just applied, and the x position of each row before the step, which the kernel
+replaces by the new one.
 """
 
 from __future__ import annotations

@@ -98,6 +98,11 @@ class BatchPhysics:
         self.batch.forward(ids)
         self.after_reset[ids] = self._warning_count(ids)
 
+    def kernel_inputs(self) -> tuple:
+        """What every kernel of :mod:`.kernels` reads first: state views, warning counters,
+        and the counters' values after each simulation's reset."""
+        return self.qpos, self.qvel, self.warning, self.after_reset
+
     def advance(self, ids: np.ndarray, ctrl: np.ndarray, nstep: int) -> None:
         """Apply ``ctrl`` for ``nstep`` substeps (``ids``: sorted unique int32)."""
         self.ctrl[ids] = ctrl
@@ -605,14 +610,7 @@ class DirectSimulation:
             rows, physics = _ids32(ids), self.physics
             physics.advance(rows, ctrl, family.frame_skip)
             return self._kernel(
-                physics.qpos,
-                physics.qvel,
-                physics.warning,
-                physics.after_reset,
-                rows,
-                ctrl,
-                self._x_before,
-                *self._parameters,
+                *physics.kernel_inputs(), rows, ctrl, self._x_before, *self._parameters
             )
         before = family.before_step(self._fields(ids))
         unstable = self.physics.step(ids, ctrl, family.frame_skip)
