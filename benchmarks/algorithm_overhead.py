@@ -37,7 +37,9 @@ class TimedProblem:
         problem._evaluate = timed
 
 
-def measure(env_id: str, algorithm_name: str, generations: int, workers: int) -> tuple[float, float]:
+def measure(
+    env_id: str, algorithm_name: str, generations: int, workers: int
+) -> tuple[float, float]:
     problem = make_problem(env_id, episodes=5, seed=0, workers=workers)
     timer = TimedProblem(problem)
     algorithm = make_algorithm(algorithm_name, 20, problem.n_obj)
@@ -55,7 +57,9 @@ def main() -> int:
     parser.add_argument("--generations", type=int, default=6)
     parser.add_argument("--workers", type=int, default=os.cpu_count() or 1)
     args = parser.parse_args()
-    print(f"{args.env}, swarm 20, 5 episodes, {args.generations} generations, {args.workers} workers")
+    print(
+        f"{args.env}, swarm 20, 5 episodes, {args.generations} generations, {args.workers} workers"
+    )
     print(f"{'algorithm':12} {'wall s':>8} {'evaluation s':>13} {'algorithm s':>12} {'share':>7}")
     worst = 0.0
     for name in ("omopso", "omopso-plus"):

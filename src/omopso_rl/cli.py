@@ -9,7 +9,7 @@ from importlib import import_module
 from . import __version__
 from .errors import UserError
 
-COMMANDS = ("run", "evaluate", "held_out", "study", "report", "stats")
+COMMANDS = ("run", "evaluate", "held_out", "study", "sensitivity", "report", "stats")
 
 
 class OneLineParser(argparse.ArgumentParser):

@@ -128,7 +128,8 @@ def training_calls_of(record: RunRecord) -> int:
 def add_held_out(
     path: str | Path, episodes: int = DEFAULT_EPISODES, workers: int = 1, force: bool = False
 ) -> bool:
-    """Add held-out returns to the run folder ``path``; False where it already holds them.
+    """Add held-out returns to the run folder ``path``; False where it already holds them (or
+    where held-out evaluation does not apply: a deterministic test problem).
 
     The folder gets exactly the ``held_out.csv`` and config.json entry that the run would have
     written itself with ``held_out_episodes = episodes``. Held-out returns over another number
@@ -136,6 +137,8 @@ def add_held_out(
     """
     path = Path(path)
     record = load_run(path)
+    if record.policy is None:  # a deterministic test problem: nothing to hold out
+        return False
     current = record.config.get("held_out")
     if record.held_out is not None and current is not None:
         if int(current.get("episodes", -1)) == episodes:

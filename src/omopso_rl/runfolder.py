@@ -18,6 +18,7 @@ import numpy as np
 
 from .errors import UserError
 from .policies import PolicySpec
+from .testproblems import DECISION_VECTOR
 
 RUN_FILES = (
     "config.json",
@@ -47,7 +48,7 @@ class RunRecord:
     objective_names: list[str]
     front: np.ndarray  # (k, m) reward units
     weights: np.ndarray  # (k, n_var)
-    policy: PolicySpec
+    policy: PolicySpec | None  # None: decision vectors of a test problem
     history: dict[str, np.ndarray]  # columns of history.csv
     history_fronts: dict[int, np.ndarray] = field(default_factory=dict)  # generation -> (k_g, m)
     path: Path | None = None
@@ -141,6 +142,23 @@ def update_held_out(path: str | Path, record: RunRecord, returns: np.ndarray, in
     record.config, record.held_out = config, returns
 
 
+def _save_policies(path: Path, record: RunRecord) -> None:
+    spec = record.policy
+    np.savez(
+        path,
+        weights=np.asarray(record.weights, dtype=np.float64),
+        objectives=np.asarray(record.front, dtype=np.float64),
+        obs_dim=spec.obs_dim,
+        action_type=spec.action_type,
+        action_dim=spec.action_dim,
+        hidden=np.asarray(spec.hidden, dtype=np.int64),
+        activation=spec.activation,
+        action_low=np.asarray(spec.action_low, dtype=np.float64),
+        action_high=np.asarray(spec.action_high, dtype=np.float64),
+        env_id=record.config["env_id"],
+    )
+
+
 def write_run(path: str | Path, record: RunRecord, force: bool = False) -> Path:
     """Write ``record`` as a run folder at ``path``, atomically.
 
@@ -162,19 +180,16 @@ def write_run(path: str | Path, record: RunRecord, force: bool = False) -> Path:
             with open(partial / HELD_OUT_FILE, "w", newline="") as handle:
                 _write_held_out_csv(handle, names, record.held_out)
         spec = record.policy
-        np.savez(
-            partial / "policies.npz",
-            weights=np.asarray(record.weights, dtype=np.float64),
-            objectives=np.asarray(record.front, dtype=np.float64),
-            obs_dim=spec.obs_dim,
-            action_type=spec.action_type,
-            action_dim=spec.action_dim,
-            hidden=np.asarray(spec.hidden, dtype=np.int64),
-            activation=spec.activation,
-            action_low=np.asarray(spec.action_low, dtype=np.float64),
-            action_high=np.asarray(spec.action_high, dtype=np.float64),
-            env_id=record.config["env_id"],
-        )
+        if spec is None:  # a test problem's decision vectors (omopso_rl.testproblems)
+            np.savez(
+                partial / "policies.npz",
+                weights=np.asarray(record.weights, dtype=np.float64),
+                objectives=np.asarray(record.front, dtype=np.float64),
+                kind=DECISION_VECTOR,
+                env_id=record.config["env_id"],
+            )
+        else:
+            _save_policies(partial / "policies.npz", record)
         columns = [record.history[c] for c in HISTORY_COLUMNS]
         _write_csv(
             partial / "history.csv",
@@ -231,7 +246,12 @@ def load_run(path: str | Path) -> RunRecord:
         names, front = _read_csv(path / "front.csv")
         with np.load(path / "policies.npz", allow_pickle=False) as npz:
             weights = npz["weights"]
-            policy = PolicySpec.from_dict({k: npz[k].tolist() for k in npz.files if k != "weights"})
+            if "kind" in npz.files and str(npz["kind"]) == DECISION_VECTOR:
+                policy = None
+            else:
+                policy = PolicySpec.from_dict(
+                    {k: npz[k].tolist() for k in npz.files if k != "weights"}
+                )
         header, table = _read_csv(path / "history.csv")
         history = {
             name: table[:, i] if name == "wall_time_s" else table[:, i].astype(np.int64)
@@ -244,7 +264,8 @@ def load_run(path: str | Path) -> RunRecord:
         }
         if list(header) != list(HISTORY_COLUMNS) or fronts_header[1:] != names:
             raise ValueError("unexpected columns")
-        if len(weights) != len(front) or weights.shape[1] != policy.n_weights:
+        n_var = config.get("n_var") if policy is None else policy.n_weights
+        if len(weights) != len(front) or weights.shape[1] != n_var:
             raise ValueError("policies.npz does not match front.csv")
         for key in ("env_id", "algorithm", "seed"):
             if key not in config:

@@ -8,6 +8,10 @@ The front of a run, at every generation and for every algorithm alike, is the no
 subset of the algorithm's own answer (``algorithm.opt``): the ε-archive for OMOPSO-RL, the
 non-dominated members of the current population for the pymoo MOEAs. After the search the
 final front's policies are re-evaluated on held-out episodes (:mod:`omopso_rl.heldout`).
+
+``env_id`` may also name one of pymoo's test problems (:mod:`omopso_rl.testproblems`): the
+run's candidates are then decision vectors, its front is in the problem's minimised objectives,
+and it has no held-out evaluation.
 """
 
 from __future__ import annotations
@@ -19,6 +23,7 @@ from dataclasses import asdict, dataclass, field
 from importlib.metadata import PackageNotFoundError, version
 
 import numpy as np
+from pymoo.core.problem import Problem
 
 from .algorithms.registry import check_algorithm, make_algorithm
 from .archive import non_dominated
@@ -28,6 +33,7 @@ from .heldout import DEFAULT_EPISODES, evaluate_held_out
 from .problem import make_problem
 from .runfolder import HISTORY_COLUMNS, RunRecord, place_held_out
 from .seeding import derive_seed, evaluation_seed
+from .testproblems import TestProblem, is_test_problem
 
 
 @dataclass(frozen=True)
@@ -82,12 +88,25 @@ def front_of(F: np.ndarray, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 Progress = Callable[[dict], None]
+# RunSpec settings that a run on a test problem does not use (left out of its config.json).
+NOT_FOR_TEST_PROBLEMS = (
+    "episodes",
+    "max_episode_steps",
+    "hidden",
+    "activation",
+    "bounds",
+    "gamma",
+    "engine",
+    "workers",
+    "policy",
+)
 
 
-def run(spec: RunSpec, progress: Progress | None = None) -> RunRecord:
-    """Run ``spec`` and return its record (final front, policies, history)."""
-    spec.check()
-    problem = make_problem(
+def build_problem(spec: RunSpec) -> Problem:
+    """The pymoo Problem of ``spec``: a test problem by name, or policy search on an env."""
+    if is_test_problem(spec.env_id):
+        return TestProblem(spec.env_id)
+    return make_problem(
         spec.env_id,
         hidden=spec.hidden,
         episodes=spec.episodes,
@@ -99,6 +118,15 @@ def run(spec: RunSpec, progress: Progress | None = None) -> RunRecord:
         activation=spec.activation,
         gamma=spec.gamma,
     )
+
+
+def run(spec: RunSpec, progress: Progress | None = None) -> RunRecord:
+    """Run ``spec`` and return its record (final front, policies, history)."""
+    spec.check()
+    problem = build_problem(spec)
+    # Records hold maximised returns for environments, minimised objectives for test problems.
+    minimise = isinstance(problem, TestProblem)
+    sign = 1.0 if minimise else -1.0
     algorithm = make_algorithm(
         spec.algorithm, spec.pop_size, problem.n_obj, dict(spec.algorithm_options)
     )
@@ -126,7 +154,7 @@ def run(spec: RunSpec, progress: Progress | None = None) -> RunRecord:
         }
         for name in HISTORY_COLUMNS:
             history[name].append(row[name])
-        history_fronts[generation] = -F
+        history_fronts[generation] = sign * F
         if progress is not None:
             progress(row)
         generation += 1
@@ -138,13 +166,17 @@ def run(spec: RunSpec, progress: Progress | None = None) -> RunRecord:
         "bounds": list(spec.bounds),
         "objective_names": problem.objective_names,
         "n_var": problem.n_var,
-        "policy": problem.policy_spec.to_dict(),
+        "policy": None if minimise else problem.policy_spec.to_dict(),
         "versions": package_versions(),
         "evaluation_calls": problem.n_calls,
     }
     del config["held_out_episodes"]  # the "held_out" entry records it
+    if minimise:  # no policies and no episodes: the settings of either do not apply
+        for key in NOT_FOR_TEST_PROBLEMS:
+            config.pop(key, None)
+        config["objective_sense"] = "minimise"
     held_out = None
-    if spec.held_out_episodes:
+    if spec.held_out_episodes and not minimise:
         result = evaluate_held_out(
             problem.settings,
             X,
@@ -157,7 +189,7 @@ def run(spec: RunSpec, progress: Progress | None = None) -> RunRecord:
     return RunRecord(
         config=config,
         objective_names=problem.objective_names,
-        front=-F,
+        front=sign * F,
         weights=X,
         policy=problem.policy_spec,
         history={k: np.asarray(v) for k, v in history.items()},

@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import UserError
+from ..testproblems import maximised
 
 Warn = Callable[[str], None]
 
@@ -30,7 +31,8 @@ class RunResult:
     path: Path
     objective_names: list[str]
     generations: np.ndarray  # sorted generation numbers with a recorded front
-    fronts: list[np.ndarray]  # the front after each of those generations (reward units)
+    fronts: list[np.ndarray]  # the front after each generation (reward units; test problems:
+    # negated objectives, so that higher is better everywhere)
     evaluations: np.ndarray  # cumulative evaluations at each of those generations (NaN: unknown)
     episodes: int | None = None  # training episodes per evaluation
     held_out: np.ndarray | None = None  # held-out returns of the final set (rows of front.csv)
@@ -82,7 +84,7 @@ def _run_result(record) -> RunResult:
         path=Path(record.path),
         objective_names=list(record.objective_names),
         generations=generations,
-        fronts=[np.asarray(fronts[g], dtype=float) for g in generations],
+        fronts=[maximised(fronts[g], record.config) for g in generations],
         evaluations=evaluations,
         episodes=record.config.get("episodes"),
         held_out=record.held_out,

@@ -1,0 +1,73 @@
+"""``omopso-rl sensitivity``: a global sensitivity analysis of hyper-parameters (docs/sensitivity.md)."""
+
+from __future__ import annotations
+
+import argparse
+import signal
+import sys
+
+from .common import positive_int
+
+
+def add_parser(subparsers) -> None:
+    parser = subparsers.add_parser(
+        "sensitivity",
+        help="sensitivity analysis of an algorithm's hyper-parameters (resumable)",
+        description="Run every (design point, replicate, problem, algorithm) job of "
+        "SENSITIVITY.toml that has no run folder under --out yet, then analyse them with SALib "
+        "(Morris or Sobol): sensitivity.csv, figures, summary.json and index.html in --out. "
+        "The same command resumes a stopped analysis.",
+    )
+    parser.add_argument("sensitivity_file", metavar="SENSITIVITY.toml", help="the file")
+    parser.add_argument("--out", required=True, help="the analysis folder")
+    parser.add_argument(
+        "--workers", type=positive_int, help="jobs run in parallel (default: all cores)"
+    )
+    parser.add_argument(
+        "--executor", choices=("local", "ray"), help="local process pool (default) or Ray"
+    )
+    parser.add_argument(
+        "--address", help="address of an existing Ray cluster (with --executor ray)"
+    )
+    parser.add_argument("--quiet", action="store_true", help="no progress bar")
+    parser.set_defaults(handler=run)
+
+
+def _raise_interrupt(signum, frame) -> None:
+    raise KeyboardInterrupt
+
+
+def run(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from ..jobs import FAILURES_FILE
+    from ..sensitivity import load, run_sensitivity
+
+    overrides = {"workers": args.workers, "executor": args.executor, "address": args.address}
+    sensitivity = load(args.sensitivity_file, overrides)
+    out = Path(args.out)
+    # SIGTERM stops the analysis as Ctrl-C does: workers are terminated, finished runs stay.
+    previous = signal.signal(signal.SIGTERM, _raise_interrupt)
+    try:
+        result = run_sensitivity(sensitivity, out, source=args.sensitivity_file, quiet=args.quiet)
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+    done = result.already_done + len(result.completed)
+    print(
+        f"sensitivity {out}: {done} of {result.total} runs done ({len(result.completed)} now), "
+        f"{len(result.failures)} failed"
+    )
+    if result.summary is not None:
+        for note in result.summary["notes"]:
+            print(f"not analysed: {note}", file=sys.stderr)
+        print(f"indices: {out / 'sensitivity.csv'}; page: {out / 'index.html'}")
+    if result.failures:
+        for job, failure in result.failures:
+            print(f"failed: {job.label}: {failure.error}", file=sys.stderr)
+        print(
+            f"{len(result.failures)} job(s) failed (details in {out / FAILURES_FILE}); "
+            "run the same command again to retry them",
+            file=sys.stderr,
+        )
+        return 1
+    return 0

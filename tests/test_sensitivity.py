@@ -1,0 +1,343 @@
+"""Sensitivity analysis: the file and its checks, test problems, the jobs, resume, the indices."""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from pymoo.problems import get_problem
+
+from omopso_rl.cli import main
+from omopso_rl.errors import UserError
+from omopso_rl.executors import LocalExecutor, call_job
+from omopso_rl.runfolder import load_run, write_run
+from omopso_rl.runner import RunSpec
+from omopso_rl.runner import run as run_spec
+from omopso_rl.sensitivity import build, load, parse, run_sensitivity
+
+# Only the swarm size can matter: with no generation after the first, a run's result is its
+# initial swarm, which inertia, c1 and the mutation never touch. More particles drawn at random
+# in ZDT1's box give a better front, so Morris must rank pop_size first, the others near zero
+# (not exactly zero: each run has a seed of its own; over seeds 5-7 they stay below 0.16 of
+# pop_size's μ*). Two levels: every step spans the whole range.
+ONE_THAT_MATTERS = """
+[sensitivity]
+name = "one-that-matters"
+seed = 5
+algorithms = ["omopso"]
+problems = ["zdt1"]
+replicates = 4
+trajectories = 5
+levels = 2
+
+[run]
+generations = 0
+
+[parameters]
+pop_size = [16, 1024]
+inertia.start = [0.1, 0.9]
+mutation_probability = [0.0, 0.3]
+"""
+
+# Small but real: both OMOPSO variants on ZDT1, a few generations each.
+SMALL = """
+[sensitivity]
+name = "small"
+seed = 9
+algorithms = ["omopso", "omopso-plus"]
+problems = ["zdt1"]
+replicates = 1
+trajectories = 2
+
+[run]
+evaluations = 200
+
+[parameters]
+pop_size = [10, 20]
+inertia.end = [0.0, 0.4]
+c2 = [1.0, 2.0]
+"""
+
+
+class SerialExecutor:
+    """Jobs one after another in this process (the reference for the other executors)."""
+
+    workers = 1
+
+    def __init__(self) -> None:
+        self.calls = 0
+
+    def map_unordered(self, function, items, started=None, **_):
+        for item in items:
+            self.calls += 1
+            if started is not None:
+                started(item)
+            yield item, call_job(function, item)
+
+    def close(self) -> None:
+        pass
+
+
+def write(tmp_path: Path, text: str, name: str = "sensitivity.toml") -> Path:
+    path = tmp_path / name
+    path.write_text(textwrap.dedent(text))
+    return path
+
+
+def read_csv(path: Path) -> list[dict]:
+    with open(path, newline="") as handle:
+        return list(csv.DictReader(handle))
+
+
+@pytest.fixture(scope="module")
+def small_reference(tmp_path_factory) -> Path:
+    """SMALL run serially: the results every other way of running it must give."""
+    folder = tmp_path_factory.mktemp("small")
+    source = write(folder, SMALL)
+    result = run_sensitivity(load(source), folder / "out", executor=SerialExecutor(), quiet=True)
+    assert result.ok and result.summary is not None
+    return folder / "out"
+
+
+# --------------------------------------------------------------------------------------------
+# Test problems by name
+
+
+def test_a_test_problem_run_holds_its_decision_vectors_and_their_objectives(tmp_path):
+    record = run_spec(RunSpec(env_id="zdt1", pop_size=10, generations=5, seed=3))
+    write_run(tmp_path / "run", record)
+    loaded = load_run(tmp_path / "run")
+    assert loaded.policy is None and loaded.held_out is None
+    assert loaded.config["objective_sense"] == "minimise"
+    assert "hidden" not in loaded.config and "held_out" not in loaded.config
+    assert loaded.objective_names == ["f1", "f2"]
+    assert loaded.weights.shape[1] == 30
+    # front.csv is ZDT1 itself, evaluated at the stored decision vectors
+    expected = get_problem("zdt1").evaluate(loaded.weights, return_values_of=["F"])
+    np.testing.assert_allclose(loaded.front, expected, rtol=0, atol=1e-12)
+    assert loaded.history["evaluations"][-1] == 60 and loaded.history["steps"][-1] == 0
+
+
+def test_run_command_takes_a_test_problem(tmp_path, capsys):
+    out = tmp_path / "zdt4"
+    assert main(["run", "--env", "zdt4", "--generations", "3", "--quiet", "--out", str(out)]) == 0
+    assert "80 evaluations" in capsys.readouterr().out
+    assert load_run(out).weights.shape[1] == 10
+
+
+# --------------------------------------------------------------------------------------------
+# The file
+
+
+def test_parameters_address_options_and_elements_of_pairs(tmp_path):
+    text = SMALL.replace("c2 = [1.0, 2.0]", "c2 = [1.0, 2.0]\ninertia.start = [0.3, 0.9]")
+    sensitivity = load(write(tmp_path, text))
+    # (TOML gathers the dotted keys of one table: inertia's two elements come together)
+    assert sensitivity.names == ["pop_size", "inertia.end", "inertia.start", "c2"]
+    assert sensitivity.pairs["omopso"]["inertia"] == [0.5, 0.1]
+    pop_size, options = sensitivity.options_at("omopso-plus", [13.6, 0.2, 0.7, 1.25])
+    assert pop_size == 14  # an integer parameter is rounded
+    assert options == {"inertia": [0.7, 0.2], "c2": 1.25}  # a scalar c2 replaces plus's range
+    job = sensitivity.jobs()[0]
+    spec = sensitivity.spec(job)
+    assert spec.generations == 200 // spec.pop_size - 1  # the budget in evaluations
+    assert spec.seed == job.seed and spec.trial == job.replicate
+
+
+def test_the_design_is_salib_morris_with_its_seed(tmp_path):
+    from SALib.sample import morris
+
+    from omopso_rl.seeding import derive_seed
+
+    sensitivity = load(write(tmp_path, SMALL))
+    expected = morris.sample(
+        sensitivity.salib_problem, 2, num_levels=4, seed=derive_seed(9, "design")
+    )
+    np.testing.assert_array_equal(sensitivity.design, expected)
+    assert len(sensitivity.jobs()) == (3 + 1) * 2 * 2
+
+
+BAD = [
+    ("parameters]\n", "is not valid TOML"),
+    ('problems = ["zdt1"]', 'problems = ["zdt9"]', "unknown environment id 'zdt9'"),
+    ("c2 = [1.0, 2.0]", "swarm = [1.0, 2.0]", "unknown option 'swarm'"),
+    ("c2 = [1.0, 2.0]", "mutation_probability = [0.0, 1.5]", "refuses its high end 1.5"),
+    ("c2 = [1.0, 2.0]", "c2 = [-1.0, 2.0]", "refuses its low end -1"),
+    ("pop_size = [10, 20]", "pop_size = [10.2, 10.8]", "holds no integer"),
+    ("pop_size = [10, 20]", "pop_size = [1, 20]", "pop_size must be at least 2"),
+    ("pop_size = [10, 20]", "pop_size = [10, 400]", "exceeds the budget of 200"),
+    ("c2 = [1.0, 2.0]", "mutation_probability.start = [0.0, 0.2]", "is not a pair"),
+    ("c2 = [1.0, 2.0]", "inertia.middle = [0.0, 0.2]", "NAME.start or NAME.end"),
+    ("c2 = [1.0, 2.0]", "c2 = [2.0, 1.0]", "low < high"),
+    ("c2 = [1.0, 2.0]", "c2 = [1.0]", "must be a range [low, high]"),
+    ("c2 = [1.0, 2.0]", 'c1 = [0.1, 0.2]\n"c1.low" = [0.2, 0.3]', "whole and by element"),
+    ("trajectories = 2", 'trajectories = 2\nmethod = "fast"', "unknown method 'fast'"),
+    ("trajectories = 2", 'method = "sobol"\nsamples = 6', "power of two"),
+    ("trajectories = 2", "trajectories = 2\nrounds = 3", "unknown key sensitivity.rounds"),
+    ('algorithms = ["omopso", "omopso-plus"]', 'algorithms = ["pso"]', "unknown algorithm 'pso'"),
+    ("evaluations = 200", "evaluations = 200\ngenerations = 3", "both generations and evaluations"),
+    ("[run]", "[problems.zdt2]\ngenerations = 3\n[run]", "not in sensitivity.problems"),
+]
+
+
+@pytest.mark.parametrize("edit", BAD, ids=[b[-1] for b in BAD])
+def test_bad_files_are_one_line_errors_before_any_run(tmp_path, capsys, edit):
+    *change, message = edit
+    text = textwrap.dedent(SMALL)
+    text = text + change[0] if len(change) == 1 else text.replace(*change)
+    source = write(tmp_path, text)
+    out = tmp_path / "out"
+    assert main(["sensitivity", str(source), "--out", str(out), "--quiet"]) == 2
+    error = capsys.readouterr().err.strip()
+    assert len(error.splitlines()) == 1 and message in error, error
+    assert not out.exists()
+
+
+def test_a_folder_with_other_settings_is_refused(small_reference, tmp_path):
+    other = build(parse(textwrap.dedent(SMALL).replace("seed = 9", "seed = 10")), "other.toml")
+    with pytest.raises(UserError, match="other settings.*seed: 10 here, 9 there"):
+        run_sensitivity(other, small_reference, executor=SerialExecutor(), quiet=True)
+
+
+# --------------------------------------------------------------------------------------------
+# The analysis
+
+
+def test_morris_ranks_first_the_only_parameter_that_matters(tmp_path):
+    source = write(tmp_path, ONE_THAT_MATTERS)
+    out = tmp_path / "out"
+    result = run_sensitivity(load(source), out, executor=SerialExecutor(), quiet=True)
+    assert result.ok
+    rows = read_csv(out / "sensitivity.csv")
+    for response in ("hv", "igd_plus"):
+        mu_star = {r["parameter"]: float(r["mu_star"]) for r in rows if r["response"] == response}
+        assert max(mu_star, key=mu_star.get) == "pop_size", (response, mu_star)
+        others = [v for name, v in mu_star.items() if name != "pop_size"]
+        assert max(others) < 0.25 * mu_star["pop_size"], (response, mu_star)
+    # every run got the design's values: its swarm (pBest = initial swarm) is its pop_size
+    design = {int(r["point"]): r for r in read_csv(out / "design.csv")}
+    for folder in (out / "runs").glob("zdt1/omopso/point_*/replicate_*"):
+        config = json.loads((folder / "config.json").read_text())
+        point = config["sensitivity"]["point"]
+        assert config["pop_size"] == int(design[point]["pop_size"])
+        assert config["sensitivity"]["parameters"]["pop_size"] == config["pop_size"]
+        assert config["algorithm_options"]["inertia"] == pytest.approx(
+            [float(design[point]["inertia.start"]), 0.1]
+        )
+
+
+def test_outputs_of_a_finished_analysis(small_reference):
+    rows = read_csv(small_reference / "sensitivity.csv")
+    assert {(r["algorithm"], r["response"]) for r in rows} == {
+        (a, r) for a in ("omopso", "omopso-plus") for r in ("hv", "igd_plus")
+    }
+    assert set(rows[0]) == {
+        "algorithm", "problem", "response", "parameter", "mu_star", "mu_star_conf", "sigma", "mu"
+    }  # fmt: skip
+    responses = read_csv(small_reference / "responses.csv")
+    assert len(responses) == 16
+    hv = np.array([float(r["hv"]) for r in responses])
+    assert ((hv > 0) & (hv <= 1)).all()
+    summary = json.loads((small_reference / "summary.json").read_text())
+    assert summary["normalisation"]["zdt1"]["returns"] == "training"
+    defaults = {p["name"]: p["defaults"] for p in summary["parameters"]}
+    assert defaults["inertia.end"] == {"omopso": 0.1, "omopso-plus": 0.1}
+    assert defaults["c2"] == {"omopso": 1.5, "omopso-plus": [1.5, 2.5]}
+    for kind in ("mu_sigma", "bars"):
+        for suffix in ("png", "svg"):
+            assert (small_reference / f"{summary['figures'][kind]['zdt1']}.{suffix}").is_file()
+    page = (small_reference / "index.html").read_text()
+    assert "mu_sigma_zdt1.png" in page and "OMOPSO-RL+" in page
+
+
+def test_a_finished_analysis_runs_nothing_and_gives_the_same_indices(small_reference):
+    before = (small_reference / "sensitivity.csv").read_text()
+    executor = SerialExecutor()
+    sensitivity = load(write(small_reference.parent, SMALL))
+    result = run_sensitivity(sensitivity, small_reference, executor=executor, quiet=True)
+    assert executor.calls == 0 and result.already_done == result.total
+    assert (small_reference / "sensitivity.csv").read_text() == before
+
+
+def test_sobol_indices_are_salibs_on_the_responses_of_the_design(tmp_path):
+    from SALib.analyze import sobol
+
+    text = (
+        textwrap.dedent(ONE_THAT_MATTERS)
+        .replace("trajectories = 5\nlevels = 2", 'method = "sobol"\nsamples = 4')
+        .replace("replicates = 4", "replicates = 2")
+    )
+    out = tmp_path / "out"
+    sensitivity = load(write(tmp_path, text))
+    assert run_sensitivity(sensitivity, out, executor=SerialExecutor(), quiet=True).ok
+    assert len(read_csv(out / "design.csv")) == 4 * (3 + 2)
+    # responses.csv, averaged over replicates in design order, analysed by SALib directly
+    Y = np.zeros(len(sensitivity.design))
+    for row in read_csv(out / "responses.csv"):
+        Y[int(row["point"])] += float(row["hv"]) / 2
+    expected = sobol.analyze(sensitivity.salib_problem, Y, calc_second_order=False)
+    rows = [r for r in read_csv(out / "sensitivity.csv") if r["response"] == "hv"]
+    assert [r["parameter"] for r in rows] == sensitivity.names
+    np.testing.assert_allclose([float(r["S1"]) for r in rows], expected["S1"], rtol=1e-12)
+    np.testing.assert_allclose([float(r["ST"]) for r in rows], expected["ST"], rtol=1e-12)
+    assert all(np.isfinite(float(r["ST_conf"])) for r in rows)
+
+
+def test_two_local_workers_give_the_reference_results(small_reference, tmp_path):
+    source = write(tmp_path, SMALL)
+    result = run_sensitivity(load(source), tmp_path / "out", executor=LocalExecutor(2), quiet=True)
+    assert result.ok
+    for name in ("sensitivity.csv", "responses.csv", "design.csv"):
+        assert (tmp_path / "out" / name).read_text() == (small_reference / name).read_text()
+
+
+def test_ray_gives_the_reference_results(small_reference, tmp_path):
+    pytest.importorskip("ray")
+    source = write(tmp_path, SMALL)
+    sensitivity = load(source, {"executor": "ray", "workers": 2})
+    assert run_sensitivity(sensitivity, tmp_path / "out", quiet=True).ok
+    for name in ("sensitivity.csv", "responses.csv"):
+        assert (tmp_path / "out" / name).read_text() == (small_reference / name).read_text()
+
+
+def _runs(out: Path) -> list[Path]:
+    return list((out / "runs").glob("*/*/point_*/replicate_*")) if (out / "runs").is_dir() else []
+
+
+def test_killed_analysis_resumes_to_the_same_indices(small_reference, tmp_path):
+    # Slower runs than SMALL's, so that the kill lands while runs are left.
+    text = textwrap.dedent(SMALL).replace("evaluations = 200", "evaluations = 3000")
+    source = write(tmp_path, text)
+    straight = tmp_path / "straight"
+    assert run_sensitivity(load(source), straight, executor=SerialExecutor(), quiet=True).ok
+    out = tmp_path / "out"
+    command = [sys.executable, "-m", "omopso_rl.cli", "sensitivity", str(source), "--out", str(out)]
+    process = subprocess.Popen(
+        [*command, "--workers", "1", "--quiet"],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        start_new_session=True,
+    )
+    deadline = time.monotonic() + 120
+    while len(_runs(out)) < 2:
+        assert process.poll() is None, process.stderr.read().decode()
+        assert time.monotonic() < deadline
+        time.sleep(0.02)
+    os.killpg(process.pid, signal.SIGKILL)
+    process.wait(timeout=30)
+    done = len(_runs(out))
+    assert done < 16 and not (out / "sensitivity.csv").exists()
+    executor = SerialExecutor()
+    assert run_sensitivity(load(source), out, executor=executor, quiet=True).ok
+    assert executor.calls == 16 - done
+    for name in ("sensitivity.csv", "responses.csv", "design.csv"):
+        assert (out / name).read_text() == (straight / name).read_text()
