@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 
 from .common import positive_int
@@ -25,13 +24,14 @@ def add_parser(subparsers) -> None:
         "--episodes",
         type=positive_int,
         default=DEFAULT_EPISODES,
-        help=f"held-out episodes per policy (default {DEFAULT_EPISODES})",
+        help=f"held-out episodes per policy (default: {DEFAULT_EPISODES})",
     )
     parser.add_argument(
         "--workers",
         type=positive_int,
-        default=os.cpu_count() or 1,
-        help="evaluation workers; results do not depend on it (default: all cores)",
+        default=None,
+        help="evaluation threads; results do not depend on it; more than the cores are "
+        "capped (default: all cores)",
     )
     parser.add_argument(
         "--force",
@@ -45,11 +45,12 @@ def add_parser(subparsers) -> None:
 def run(args: argparse.Namespace) -> int:
     from pathlib import Path
 
-    from tqdm import tqdm
-
     from ..errors import UserError
-    from ..heldout import add_held_out
-    from ..runfolder import find_runs
+    from ..jobs import FolderLock
+    from ..resources import cap_workers, check_memory
+    from ..runfolder import find_runs, load_run
+    from ..runner import RunSpec
+    from ..study import STUDY_FILE
 
     root = Path(args.results_dir)
     if not root.is_dir():
@@ -57,13 +58,53 @@ def run(args: argparse.Namespace) -> int:
     folders = find_runs(root)
     if not folders:
         raise UserError(f"no run folders under {root}")
+    workers, note = cap_workers(args.workers, "--workers")
+    for folder in folders:  # the memory of the first readable folder's evaluation
+        try:
+            first = load_run(folder)
+        except UserError:
+            continue
+        check_memory(
+            RunSpec(
+                env_id=first.env_id,
+                pop_size=max(2, len(first.weights)),
+                generations=0,
+                episodes=args.episodes,
+                hidden=first.policy.hidden,
+                activation=first.policy.activation,
+                held_out_episodes=0,
+            )
+        )
+        break
+    if note:
+        print(f"omopso-rl: note: {note}", file=sys.stderr)
+    # A study folder is written by one process at a time (docs/outputs.md).
+    lock = FolderLock(root, kind="held-out evaluation") if (root / STUDY_FILE).is_file() else None
+    if lock is not None:
+        lock.acquire()
+    try:
+        return _add(args, root, folders, workers)
+    finally:
+        if lock is not None:
+            lock.release()
+
+
+def _add(args, root, folders, workers) -> int:
+    from tqdm import tqdm
+
+    from ..errors import UserError
+    from ..heldout import add_held_out
+    from ..outputs import writing
+
     added = present = 0
     failed: list[str] = []
     bar = tqdm(folders, unit="run", file=sys.stderr, dynamic_ncols=True, disable=args.quiet)
     for folder in bar:
         bar.set_postfix_str(str(folder.relative_to(root)) if folder != root else folder.name)
         try:
-            if add_held_out(folder, args.episodes, workers=args.workers, force=args.force):
+            with writing(folder):
+                done = add_held_out(folder, args.episodes, workers=workers, force=args.force)
+            if done:
                 added += 1
             else:
                 present += 1

@@ -41,7 +41,10 @@ def run(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from ..jobs import FAILURES_FILE
+    from ..outputs import SENSITIVITY_FOLDER, check_output
     from ..sensitivity import load, run_sensitivity
+
+    check_output(args.out, SENSITIVITY_FOLDER)
 
     overrides = {"workers": args.workers, "executor": args.executor, "address": args.address}
     sensitivity = load(args.sensitivity_file, overrides)

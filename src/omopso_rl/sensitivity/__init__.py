@@ -19,7 +19,6 @@ problem, point, replicate)``; the design is drawn with ``derive_seed(seed, "desi
 
 from __future__ import annotations
 
-import os
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -88,16 +87,24 @@ def run_sensitivity(
     quiet: bool = False,
     executor=None,
 ) -> SensitivityResult:
-    """Run every job without a run folder in ``out``; analyse once every run is done."""
+    """Run every job without a run folder in ``out``; analyse once every run is done.
+
+    One process at a time: the folder is locked while this runs (:class:`jobs.FolderLock`).
+    """
+    import sys
+
+    from ..outputs import SENSITIVITY_FOLDER, check_output
+    from ..resources import spec_memory
     from .page import write_outputs
 
-    out = Path(out)
-    open_folder(sensitivity, out, source)
+    out = check_output(out, SENSITIVITY_FOLDER)
+    all_jobs = sensitivity.jobs()
 
     def new_executor(pending: int):
         workers = sensitivity.workers
-        if sensitivity.address is None:  # no more processes than jobs left
-            workers = min(workers or os.cpu_count() or 1, pending)
+        if sensitivity.address is None:
+            largest = max(spec_memory(sensitivity.spec(job)).total for job in all_jobs)
+            workers = jobs.capped_workers(workers, pending, largest)
         return make_executor(sensitivity.executor, workers, sensitivity.address)
 
     def annotate(job: Job, record) -> None:
@@ -113,21 +120,29 @@ def run_sensitivity(
             },
         }
 
-    all_jobs = sensitivity.jobs()
-    result = jobs.run_jobs(
-        all_jobs,
-        sensitivity.spec,
-        out,
-        new_executor,
-        executor=executor,
-        annotate=annotate,
-        quiet=quiet,
-        desc="sensitivity",
-    )
-    jobs.write_budgets(jobs.budgets(all_jobs, out, _budget_key), out, BUDGET_COLUMNS)
-    summary = None
-    if result.already_done + len(result.completed) == result.total:
-        summary = write_outputs(sensitivity, out, source=source)
+    with jobs.FolderLock(out, kind="sensitivity analysis") as lock:
+        if lock.previous and not quiet:
+            print(
+                f"omopso-rl: note: took over the lock of PID {lock.previous.get('pid')} on "
+                f"{lock.previous.get('host')}, which is gone",
+                file=sys.stderr,
+            )
+        open_folder(sensitivity, out, source)
+        result = jobs.run_jobs(
+            all_jobs,
+            sensitivity.spec,
+            out,
+            new_executor,
+            marker=MARKER,
+            executor=executor,
+            annotate=annotate,
+            quiet=quiet,
+            desc="sensitivity",
+        )
+        jobs.write_budgets(jobs.budgets(all_jobs, out, _budget_key), out, BUDGET_COLUMNS)
+        summary = None
+        if result.already_done + len(result.completed) == result.total:
+            summary = write_outputs(sensitivity, out, source=source)
     return SensitivityResult(
         result.total, result.already_done, result.completed, result.failures, summary
     )

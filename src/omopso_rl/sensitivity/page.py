@@ -17,15 +17,15 @@ from __future__ import annotations
 
 import csv
 import html
+import io
 import json
 import math
-import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
 
 from ..algorithms.registry import ALGORITHMS, make_algorithm
+from ..outputs import write_text_atomic
 from ..plots import display_name, save_figure
 from ..statistics import json_ready
 from .analysis import RESPONSES, analyse, compute_responses, index_columns
@@ -35,25 +35,13 @@ RESPONSE_LABELS = {"hv": "HV (higher is better)", "igd_plus": "IGD+ (lower is be
 FILES = ("design.csv", "responses.csv", "sensitivity.csv", "summary.json", "budgets.csv")
 
 
-def _atomic(path: Path, write) -> None:
-    handle, temporary = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
-    try:
-        with os.fdopen(handle, "w", newline="", encoding="utf-8") as stream:
-            write(stream)
-        os.replace(temporary, path)
-    except BaseException:
-        Path(temporary).unlink(missing_ok=True)
-        raise
-
-
 def _write_csv(path: Path, columns: list[str], rows: list[dict]) -> None:
-    def write(stream) -> None:
-        writer = csv.DictWriter(stream, fieldnames=columns)
-        writer.writeheader()
-        for row in rows:
-            writer.writerow({k: repr(v) if isinstance(v, float) else v for k, v in row.items()})
-
-    _atomic(path, write)
+    stream = io.StringIO()
+    writer = csv.DictWriter(stream, fieldnames=columns, lineterminator="\n")
+    writer.writeheader()
+    for row in rows:
+        writer.writerow({k: repr(v) if isinstance(v, float) else v for k, v in row.items()})
+    write_text_atomic(path, stream.getvalue())
 
 
 def defaults(sensitivity: Sensitivity) -> dict[str, dict]:
@@ -177,7 +165,7 @@ def write_outputs(sensitivity: Sensitivity, out: Path, source: str | None = None
             "figures": figures,
         }
     )
-    _atomic(out / "summary.json", lambda s: s.write(json.dumps(summary, indent=2) + "\n"))
+    write_text_atomic(out / "summary.json", json.dumps(summary, indent=2) + "\n")
     write_index(out, summary)
     return summary
 
@@ -446,5 +434,5 @@ def write_index(out: Path, summary: dict) -> Path:
     parts += [f"<li><a href='{f}'>{f}</a></li>" for f in FILES]
     parts.append("</ul></body></html>")
     path = out / "index.html"
-    _atomic(path, lambda s: s.write("\n".join(parts) + "\n"))
+    write_text_atomic(path, "\n".join(parts) + "\n")
     return path

@@ -26,10 +26,9 @@ import numpy as np
 from ..algorithms.registry import ALGORITHMS, check_algorithm, make_algorithm
 from ..envs import check_env_id, describe
 from ..errors import UserError
-from ..evaluation import DEFAULT_ENGINE, ENGINES, EvaluationSettings
+from ..evaluation import DEFAULT_ENGINE, ENGINES
 from ..executors import EXECUTORS
 from ..heldout import DEFAULT_EPISODES as DEFAULT_HELD_OUT_EPISODES
-from ..policies import PolicySpec
 from ..runner import RunSpec
 from ..seeding import derive_seed
 from ..study import SCHEMA as STUDY_SCHEMA
@@ -394,26 +393,14 @@ def _run_settings(source: str, where: str, run: dict) -> dict:
     }
 
 
-def _check_run(source: str, problem: str, settings: dict) -> None:
+def _check_run(source: str, problem: str, algorithm: str, settings: dict) -> None:
     """Every check a run of ``problem`` would make on its settings, made now."""
     settings = dict(settings)
     evaluations = settings.pop("evaluations")
     if evaluations is not None:
-        settings["generations"] = generations_for(evaluations, settings["pop_size"])
-    spec = RunSpec(env_id=problem, algorithm="omopso", **settings)
+        settings["generations"] = max(0, generations_for(evaluations, settings["pop_size"]))
     try:
-        spec.check()
-        if not is_test_problem(problem):
-            EvaluationSettings(
-                env_id=problem,
-                episodes=spec.episodes,
-                hidden=spec.hidden,
-                activation=spec.activation,
-                max_episode_steps=spec.max_episode_steps,
-                gamma=spec.gamma,
-                engine=spec.engine,
-            )
-            PolicySpec(1, "continuous", 1, spec.hidden, spec.activation)
+        RunSpec(env_id=problem, algorithm=algorithm, **settings).check_settings()
     except UserError as error:
         raise UserError(f"{source}: {problem}: {error}") from None
 
@@ -501,7 +488,8 @@ def build(
         runs[problem] = _run_settings(
             source, where, {**base, **data.get("problems", {}).get(problem, {})}
         )
-        _check_run(source, problem, runs[problem])
+        for algorithm in algorithms:
+            _check_run(source, problem, algorithm, runs[problem])
     pop_sizes = {settings["pop_size"] for settings in runs.values()}
     if len(pop_sizes) > 1:
         raise UserError(
