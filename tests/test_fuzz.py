@@ -48,10 +48,12 @@ OUT_BY_COMMAND = {
     "stats": ["{dir}", "{foreign_json}"],
     "report": ["{file}", "{foreign}"],
     "study": ["{file}", "{foreign}"],
+    "sensitivity": ["{file}", "{foreign}"],
 }
 POSITIONALS = {
     "run_dir": ["", "{missing}", "{file}", "{dir}", "{foreign}"],
     "study_file": ["", "{missing}", "{dir}", "{binary}", "{latin1}", "{file}"],
+    "sensitivity_file": ["", "{missing}", "{dir}", "{binary}", "{latin1}", "{file}", "{study}"],
     "results_dir": ["", "{missing}", "{file}", "{dir}", "{foreign}"],
     "table": ["", "{missing}", "{dir}", "{binary}", "{file}", "{foreign_csv}"],
 }
@@ -82,6 +84,26 @@ prob_neighbor_mating = 0.9
 workers = 1
 executor = "local"
 """
+SENSITIVITY = """
+[sensitivity]
+name = "fuzz"
+seed = 3
+algorithms = ["omopso"]
+problems = ["zdt1"]
+replicates = 1
+trajectories = 2
+
+[run]
+evaluations = 40
+
+[parameters]
+pop_size = [4, 8]
+c1 = [1.0, 2.0]
+inertia.end = [0.0, 0.2]
+
+[execution]
+workers = 1
+"""
 
 
 def subcommands() -> dict[str, argparse.ArgumentParser]:
@@ -106,6 +128,7 @@ def paths(tmp_path_factory):
     (root / "binary").write_bytes(bytes(range(256)) * 4)
     (root / "latin1.toml").write_bytes(STUDY.replace('"fuzz"', '"f\xfczz"').encode("latin-1"))
     (root / "study.toml").write_text(textwrap.dedent(STUDY))
+    (root / "sensitivity.toml").write_text(textwrap.dedent(SENSITIVITY))
     (root / "table.csv").write_text(
         "env,algorithm,trial,indicator,value\ne,omopso,0,hv,1\ne,nsga2,0,hv,2\n"
     )
@@ -124,6 +147,7 @@ def paths(tmp_path_factory):
         "latin1": root / "latin1.toml",
         "missing": root / "missing",
         "study": root / "study.toml",
+        "sensitivity": root / "sensitivity.toml",
         "table": root / "table.csv",
         "results": root / "results",
         "run": root / "results" / "run",
@@ -136,6 +160,10 @@ def base(command: str, paths: dict, tmp: Path) -> dict[str, list[str]]:
         "run": {"": [], "opts": ["--out", str(tmp / "new-run"), *TINY_RUN]},
         "evaluate": {"": [str(paths["run"])], "opts": ["--episodes", "1"]},
         "study": {"": [str(paths["study"])], "opts": ["--out", str(tmp / "new-study"), "--quiet"]},
+        "sensitivity": {
+            "": [str(paths["sensitivity"])],
+            "opts": ["--out", str(tmp / "new-sensitivity"), "--quiet"],
+        },
         "report": {"": [str(paths["results"])], "opts": ["--out", str(tmp / "new-report")]},
         "stats": {"": [str(paths["table"])], "opts": []},
         "envs": {"": [], "opts": []},
@@ -210,7 +238,7 @@ def test_every_option_of_every_command_refuses_bad_values(paths, tmp_path, capsy
     assert not failures, f"{len(failures)} of {checked}:\n" + "\n".join(failures[:40])
     # the generated set covers every option of every command
     assert checked > 200
-    for created in ("new-run", "new-study", "new-report"):
+    for created in ("new-run", "new-study", "new-report", "new-sensitivity"):
         assert not (tmp_path / created).exists(), created
 
 
@@ -299,3 +327,32 @@ def test_mutated_study_files_load_or_fail_in_one_line(tmp_path, capsys):
         for job in study.jobs()[:2]:
             study.spec(job).check_settings()
     assert valid > 10 and errors > 100  # both outcomes were exercised
+
+
+def test_mutated_sensitivity_files_load_or_fail_in_one_line(tmp_path, capsys):
+    from omopso_rl.sensitivity import load
+
+    rng = random.Random(2025)
+    valid = errors = 0
+    for k in range(200):
+        path = tmp_path / f"m{k}.toml"
+        path.write_bytes(mutate(textwrap.dedent(SENSITIVITY), rng))
+        try:
+            sensitivity = load(path)
+        except UserError as error:
+            message = str(error)
+            assert "\n" not in message and message, (path.read_bytes(), message)
+            assert str(path) in message, (path.read_bytes(), message)
+            errors += 1
+            if k % 20 == 0:  # the command gives the same one line, exit code 2
+                code = main(["sensitivity", str(path), "--out", str(tmp_path / "o"), "--quiet"])
+                err = capsys.readouterr().err
+                assert code == 2 and len(err.strip().splitlines()) == 1, err
+                assert not (tmp_path / "o").exists()
+            continue
+        # a mutation that still makes a valid analysis: every job is well defined
+        valid += 1
+        assert sensitivity.jobs()
+        for job in sensitivity.jobs()[:3]:
+            sensitivity.spec(job).check_settings()
+    assert valid > 10 and errors > 50  # both outcomes were exercised

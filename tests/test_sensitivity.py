@@ -241,7 +241,8 @@ def test_outputs_of_a_finished_analysis(small_reference):
         (a, r) for a in ("omopso", "omopso-plus") for r in ("hv", "igd_plus")
     }
     assert set(rows[0]) == {
-        "algorithm", "problem", "response", "parameter", "mu_star", "mu_star_conf", "sigma", "mu"
+        "algorithm", "problem", "response", "parameter", "mu_star", "mu_star_conf", "sigma", "mu",
+        "noise_floor",
     }  # fmt: skip
     responses = read_csv(small_reference / "responses.csv")
     assert len(responses) == 16
@@ -341,3 +342,20 @@ def test_killed_analysis_resumes_to_the_same_indices(small_reference, tmp_path):
     assert executor.calls == 16 - done
     for name in ("sensitivity.csv", "responses.csv", "design.csv"):
         assert (out / name).read_text() == (straight / name).read_text()
+
+
+def test_noise_floor_is_the_mu_star_of_a_parameter_without_effect():
+    from SALib.analyze import morris as morris_analyze
+    from SALib.sample import morris as morris_sample
+
+    from omopso_rl.sensitivity.analysis import noise_floor
+
+    # by hand: sigma^2 = 2 at both points, R = 2, levels 4 (step 2/3): 2 sqrt(2) / (2/3 sqrt(2 pi))
+    assert noise_floor(np.array([[0.0, 2.0], [1.0, 3.0]]), 4) == pytest.approx(3 / np.sqrt(np.pi))
+    assert np.isnan(noise_floor(np.array([[0.0], [1.0]]), 4))
+    # and against SALib on pure noise: no parameter has any effect, mu* is the noise floor
+    problem = {"num_vars": 2, "names": ["a", "b"], "bounds": [[0, 1], [0, 1]]}
+    design = morris_sample.sample(problem, 400, num_levels=4, seed=1)
+    values = np.random.default_rng(2).normal(0.0, 0.3, size=(len(design), 3))
+    result = morris_analyze.analyze(problem, design, values.mean(axis=1), num_levels=4, seed=3)
+    np.testing.assert_allclose(result["mu_star"], noise_floor(values, 4), rtol=0.08)

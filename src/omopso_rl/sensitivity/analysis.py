@@ -11,7 +11,9 @@
   (best and worst value of each objective, points pulled down by diverged episodes left out;
   reference point 1.1, :mod:`omopso_rl.indicators`) and the reference front for IGD+. The
   response of a design point is the mean over its replicates.
-- Indices: ``SALib.analyze.morris`` (μ, μ*, σ, μ*'s bootstrap confidence) or
+- Indices: ``SALib.analyze.morris`` (μ, μ*, σ, μ*'s bootstrap confidence; with two or more
+  replicates also the noise floor, the μ* that the runs' seed-to-seed noise alone would give:
+  :func:`noise_floor`) or
   ``SALib.analyze.sobol`` (S1, ST and their confidence), per algorithm, problem and response,
   with the confidence level 0.95 and 1000 bootstrap resamples.
 """
@@ -33,7 +35,8 @@ from .settings import Job, Sensitivity
 RESPONSES = ("hv", "igd_plus")
 CONFIDENCE = 0.95
 RESAMPLES = 1000
-MORRIS_COLUMNS = ("mu_star", "mu_star_conf", "sigma", "mu")
+SALIB_MORRIS = ("mu_star", "mu_star_conf", "sigma", "mu")
+MORRIS_COLUMNS = (*SALIB_MORRIS, "noise_floor")
 SOBOL_COLUMNS = ("S1", "S1_conf", "ST", "ST_conf")
 
 
@@ -73,15 +76,33 @@ class Responses:
     returns: dict[str, str] = field(default_factory=dict)  # problem -> "held-out" / "training"
     normalisation: dict[str, dict] = field(default_factory=dict)  # problem -> bounds, front size
 
-    def mean(self, sensitivity: Sensitivity, algorithm: str, problem: str, response: str):
-        """The response of every design point (mean over replicates); NaN where a run is missing."""
+    def values(self, sensitivity: Sensitivity, algorithm: str, problem: str, response: str):
+        """(points, replicates): the response of every run; NaN where a run is missing."""
         values = np.full((len(sensitivity.design), sensitivity.replicates), np.nan)
         for row in self.rows:
             if row["algorithm"] == algorithm and row["problem"] == problem:
                 values[row["point"], row["replicate"]] = row[response]
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", RuntimeWarning)
-            return values.mean(axis=1)
+        return values
+
+    def mean(self, sensitivity: Sensitivity, algorithm: str, problem: str, response: str):
+        """The response of every design point (mean over replicates); NaN where a run is missing."""
+        return self.values(sensitivity, algorithm, problem, response).mean(axis=1)
+
+
+def noise_floor(values: np.ndarray, levels: int) -> float:
+    """The μ* that a parameter without any effect would get from the runs' noise alone (Morris).
+
+    ``values``: (points, replicates). With σ the pooled standard deviation across replicates,
+    a null parameter's elementary effect is the difference of two means of ``R`` replicates
+    over the step ``Δ = levels / (2 (levels - 1))``, so that ``E|EE| = 2 σ / (Δ √(π R))``.
+    NaN with one replicate (no estimate of σ).
+    """
+    points, replicates = values.shape
+    if replicates < 2:
+        return float("nan")
+    sigma = float(np.sqrt(np.mean(np.var(values, axis=1, ddof=1))))
+    delta = levels / (2.0 * (levels - 1))
+    return 2.0 * sigma / (delta * np.sqrt(np.pi * replicates))
 
 
 def final_set(record, returns: str) -> np.ndarray:
@@ -159,7 +180,8 @@ def analyse(sensitivity: Sensitivity, responses: Responses) -> tuple[list[dict],
     for algorithm in sensitivity.algorithms:
         for problem in sensitivity.problems:
             for response in RESPONSES:
-                Y = responses.mean(sensitivity, algorithm, problem, response)
+                values = responses.values(sensitivity, algorithm, problem, response)
+                Y = values.mean(axis=1)
                 if not np.isfinite(Y).all():
                     notes.append(
                         f"{algorithm} on {problem}, {response}: {int((~np.isfinite(Y)).sum())} "
@@ -171,6 +193,9 @@ def analyse(sensitivity: Sensitivity, responses: Responses) -> tuple[list[dict],
                     Y,
                     derive_seed(sensitivity.seed, "analysis", algorithm, problem, response),
                 )
+                extra = {}
+                if sensitivity.method == "morris":
+                    extra["noise_floor"] = noise_floor(values, sensitivity.levels)
                 for i, name in enumerate(sensitivity.names):
                     rows.append(
                         {
@@ -178,7 +203,8 @@ def analyse(sensitivity: Sensitivity, responses: Responses) -> tuple[list[dict],
                             "problem": problem,
                             "response": response,
                             "parameter": name,
-                            **{c: float(indices[c][i]) for c in index_columns(sensitivity.method)},
+                            **{c: float(v[i]) for c, v in indices.items()},
+                            **extra,
                         }
                     )
     return rows, notes
@@ -211,7 +237,7 @@ def _indices(sensitivity: Sensitivity, Y: np.ndarray, seed: int) -> dict[str, np
                 conf_level=CONFIDENCE,
                 seed=seed,
             )
-    columns = index_columns(sensitivity.method)
+    columns = SALIB_MORRIS if sensitivity.method == "morris" else SOBOL_COLUMNS
     # SALib returns masked arrays for some indices; a masked or undefined value (e.g. Sobol
     # indices of a constant response) becomes NaN.
     return {c: np.ma.filled(np.ma.asarray(result[c], dtype=float), np.nan) for c in columns}

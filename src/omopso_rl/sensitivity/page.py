@@ -212,6 +212,7 @@ def draw_figures(sensitivity: Sensitivity, rows: list[dict], folder: Path) -> di
                     x = [r["mu_star"] for r in selected]
                     y = [r["sigma"] for r in selected]
                     ax.scatter(x, y, color=_colour(algorithm), label=display_name(algorithm))
+                    _noise_line(ax, selected, algorithm)
                     for r in selected:
                         ax.annotate(
                             r["parameter"],
@@ -241,6 +242,13 @@ def draw_figures(sensitivity: Sensitivity, rows: list[dict], folder: Path) -> di
         save_figure(fig, folder / f"bars_{stem}")
         figures["bars"][problem] = f"figures/bars_{stem}"
     return figures
+
+
+def _noise_line(ax, selected: list[dict], algorithm: str) -> None:
+    """A dashed vertical line at the algorithm's noise floor (where there is one)."""
+    floor = selected[0].get("noise_floor") if selected else None
+    if floor is not None and math.isfinite(floor):
+        ax.axvline(floor, color=_colour(algorithm), ls=":", lw=1.2)
 
 
 def _bars(sensitivity: Sensitivity, rows: list[dict], problem: str):
@@ -273,6 +281,9 @@ def _bars(sensitivity: Sensitivity, rows: list[dict], problem: str):
                 capsize=2,
                 label=f"{display_name(algorithm)} {label}",
             )
+        if sensitivity.method == "morris":
+            for algorithm in sensitivity.algorithms:
+                _noise_line(ax, _select(rows, problem, response, algorithm), algorithm)
         ax.set_yticks(np.arange(len(names)), names, fontsize=8)
         ax.invert_yaxis()
         ax.axvline(0, color="#999", lw=0.8)

@@ -477,6 +477,8 @@ def build(
     executor = execution.get("executor", "local")
     if executor not in EXECUTORS:
         raise UserError(f"{source}: unknown executor {executor!r}; choose one of local, ray")
+    if executor == "local" and execution.get("address") is not None:
+        raise UserError(f'{source}: an address is for the ray executor; set executor = "ray"')
     workers = execution.get("workers")
     if workers is not None and workers < 1:
         raise UserError(f"{source}: execution.workers must be at least 1, got {workers}")
