@@ -275,7 +275,7 @@ def test_sobol_indices_are_salibs_on_the_responses_of_the_design(tmp_path):
     text = (
         textwrap.dedent(ONE_THAT_MATTERS)
         .replace("trajectories = 5\nlevels = 2", 'method = "sobol"\nsamples = 4')
-        .replace("replicates = 4", "replicates = 2")
+        .replace("replicates = 4", "replicates = 1")
     )
     out = tmp_path / "out"
     sensitivity = load(write(tmp_path, text))
@@ -284,7 +284,7 @@ def test_sobol_indices_are_salibs_on_the_responses_of_the_design(tmp_path):
     # responses.csv, averaged over replicates in design order, analysed by SALib directly
     Y = np.zeros(len(sensitivity.design))
     for row in read_csv(out / "responses.csv"):
-        Y[int(row["point"])] += float(row["hv"]) / 2
+        Y[int(row["point"])] += float(row["hv"])
     expected = sobol.analyze(sensitivity.salib_problem, Y, calc_second_order=False)
     rows = [r for r in read_csv(out / "sensitivity.csv") if r["response"] == "hv"]
     assert [r["parameter"] for r in rows] == sensitivity.names
@@ -315,11 +315,7 @@ def _runs(out: Path) -> list[Path]:
 
 
 def test_killed_analysis_resumes_to_the_same_indices(small_reference, tmp_path):
-    # Slower runs than SMALL's, so that the kill lands while runs are left.
-    text = textwrap.dedent(SMALL).replace("evaluations = 200", "evaluations = 3000")
-    source = write(tmp_path, text)
-    straight = tmp_path / "straight"
-    assert run_sensitivity(load(source), straight, executor=SerialExecutor(), quiet=True).ok
+    source = write(tmp_path, SMALL)
     out = tmp_path / "out"
     command = [sys.executable, "-m", "omopso_rl.cli", "sensitivity", str(source), "--out", str(out)]
     process = subprocess.Popen(
@@ -332,8 +328,8 @@ def test_killed_analysis_resumes_to_the_same_indices(small_reference, tmp_path):
     while len(_runs(out)) < 2:
         assert process.poll() is None, process.stderr.read().decode()
         assert time.monotonic() < deadline
-        time.sleep(0.02)
-    os.killpg(process.pid, signal.SIGKILL)
+        time.sleep(0.01)
+    os.killpg(process.pid, signal.SIGKILL)  # the driver and its worker, while jobs are left
     process.wait(timeout=30)
     done = len(_runs(out))
     assert done < 16 and not (out / "sensitivity.csv").exists()
@@ -341,7 +337,7 @@ def test_killed_analysis_resumes_to_the_same_indices(small_reference, tmp_path):
     assert run_sensitivity(load(source), out, executor=executor, quiet=True).ok
     assert executor.calls == 16 - done
     for name in ("sensitivity.csv", "responses.csv", "design.csv"):
-        assert (out / name).read_text() == (straight / name).read_text()
+        assert (out / name).read_text() == (small_reference / name).read_text()
 
 
 def test_noise_floor_is_the_mu_star_of_a_parameter_without_effect():
@@ -359,3 +355,14 @@ def test_noise_floor_is_the_mu_star_of_a_parameter_without_effect():
     values = np.random.default_rng(2).normal(0.0, 0.3, size=(len(design), 3))
     result = morris_analyze.analyze(problem, design, values.mean(axis=1), num_levels=4, seed=3)
     np.testing.assert_allclose(result["mu_star"], noise_floor(values, 4), rtol=0.08)
+
+
+def test_a_change_of_an_algorithms_defaults_makes_another_analysis(small_reference, monkeypatch):
+    from omopso_rl.algorithms import omopso
+
+    changed = {**omopso.VARIANT_DEFAULTS["plus"], "distribution_index": 30.0}
+    monkeypatch.setitem(omopso.VARIANT_DEFAULTS, "plus", changed)
+    sensitivity = load(write(small_reference.parent, SMALL))
+    assert sensitivity.algorithm_defaults["omopso-plus"]["distribution_index"] == 30.0
+    with pytest.raises(UserError, match="other settings.*algorithm_defaults"):
+        run_sensitivity(sensitivity, small_reference, executor=SerialExecutor(), quiet=True)

@@ -108,6 +108,26 @@ def _totals(rows: list[dict], column: str) -> dict:
     return totals
 
 
+def _means(rows: list[dict]) -> dict:
+    """algorithm -> problem -> response -> mean and standard deviation over every run."""
+    values: dict = {}
+    for row in rows:
+        for response in RESPONSES:
+            values.setdefault(row["algorithm"], {}).setdefault(row["problem"], {}).setdefault(
+                response, []
+            ).append(row[response])
+    return {
+        a: {
+            p: {
+                r: {"mean": float(np.nanmean(v)), "std": float(np.nanstd(v, ddof=1))}
+                for r, v in by_response.items()
+            }
+            for p, by_response in by_problem.items()
+        }
+        for a, by_problem in values.items()
+    }
+
+
 def write_outputs(sensitivity: Sensitivity, out: Path, source: str | None = None) -> dict:
     """Analyse the finished runs under ``out`` and write every output; return the summary."""
     out = Path(out)
@@ -162,6 +182,7 @@ def write_outputs(sensitivity: Sensitivity, out: Path, source: str | None = None
             "indices": rows,
             "ranking": {"by": main_index, "order": _ranked(rows, main_index)},
             "total": {"by": main_index, "sum": _totals(rows, main_index)},
+            "mean_response": _means(responses.rows),
             "figures": figures,
         }
     )
@@ -379,22 +400,31 @@ def _indices_table(summary: dict, problem: str) -> str:
 def _totals_table(summary: dict) -> str:
     main = summary["total"]["by"]
     algorithms = summary["algorithms"]
-    head = "".join(f"<th>{html.escape(display_name(a))}</th>" for a in algorithms)
+    head = "".join(
+        f"<th>{html.escape(display_name(a))}: sum of {html.escape(main)}</th>"
+        f"<th>{html.escape(display_name(a))}: mean ± std over the design</th>"
+        for a in algorithms
+    )
     parts = [f"<table><tr><th>problem</th><th>response</th>{head}</tr>"]
     for problem in summary["problems"]:
         for response in RESPONSES:
-            cells = "".join(
-                f"<td>{_number(summary['total']['sum'].get(a, {}).get(problem, {}).get(response))}</td>"
-                for a in algorithms
-            )
+            cells = ""
+            for a in algorithms:
+                total = summary["total"]["sum"].get(a, {}).get(problem, {}).get(response)
+                mean = summary["mean_response"].get(a, {}).get(problem, {}).get(response, {})
+                cells += (
+                    f"<td>{_number(total)}</td>"
+                    f"<td>{_number(mean.get('mean'))} ± {_number(mean.get('std'))}</td>"
+                )
             parts.append(
                 f"<tr><td class='name'>{html.escape(problem)}</td>"
                 f"<td class='name'>{html.escape(response)}</td>{cells}</tr>"
             )
     parts.append("</table>")
     return (
-        f"<p class='note'>Sum of {html.escape(main)} over the parameters: lower is less sensitive.</p>"
-        + "".join(parts)
+        f"<p class='note'>Sum of {html.escape(main)} over the parameters (lower: less "
+        "sensitive), and the response over every run of the design (the level the "
+        "sensitivity is measured around).</p>" + "".join(parts)
     )
 
 

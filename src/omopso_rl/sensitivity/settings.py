@@ -135,6 +135,9 @@ class Sensitivity:
     samples: int = 64
     algorithm_options: dict[str, dict] = field(default_factory=dict)
     pairs: dict[str, dict[str, list[float]]] = field(default_factory=dict)  # alg -> option -> pair
+    # alg -> its own hyper-parameters as built with the fixed options (OMOPSO's dataclass), so
+    # that a change of an algorithm's defaults makes another analysis, never a mixed folder
+    algorithm_defaults: dict[str, dict] = field(default_factory=dict)
     design: np.ndarray | None = field(default=None, compare=False)  # (points, parameters)
     workers: int | None = None
     executor: str = "local"
@@ -175,6 +178,9 @@ class Sensitivity:
                 a: dict(self.algorithm_options.get(a, {})) for a in self.algorithms
             },
             "pairs": {a: dict(self.pairs.get(a, {})) for a in self.algorithms},
+            "algorithm_defaults": {
+                a: dict(self.algorithm_defaults.get(a, {})) for a in self.algorithms
+            },
         }
         if self.method == "morris":
             data.update(trajectories=self.trajectories, levels=self.levels)
@@ -203,7 +209,8 @@ class Sensitivity:
         return pop_size, options
 
     def jobs(self) -> list[Job]:
-        """Every job, replicate by replicate (a stopped analysis holds whole replicates first)."""
+        """Every job, algorithm by algorithm, then replicate by replicate (a stopped analysis
+        holds whole algorithms and replicates first)."""
         if self.design is None:
             raise ValueError("the design has not been drawn")
         return [
@@ -214,9 +221,9 @@ class Sensitivity:
                 replicate,
                 derive_seed(self.seed, algorithm, problem, point, replicate),
             )
+            for algorithm in self.algorithms
             for replicate in range(self.replicates)
             for problem in self.problems
-            for algorithm in self.algorithms
             for point in range(len(self.design))
         ]
 
@@ -533,6 +540,7 @@ def build(
         address=execution.get("address"),
     )
     sensitivity = _resolve_pairs(sensitivity, source, n_obj)
+    sensitivity = replace(sensitivity, algorithm_defaults=_algorithm_defaults(sensitivity))
     _check_ends(sensitivity, source, n_obj)
     from .analysis import draw_design
 
@@ -571,6 +579,37 @@ def _resolve_pairs(sensitivity: Sensitivity, source: str, n_obj: dict[str, int])
 def _smallest_budget(sensitivity: Sensitivity) -> int | None:
     budgets = [r["evaluations"] for r in sensitivity.runs.values() if r["evaluations"] is not None]
     return min(budgets) if budgets else None
+
+
+def _json_value(value):
+    """A hyper-parameter's value as JSON holds it (tuples as lists, ±inf and NaN as text)."""
+    if isinstance(value, tuple | list):
+        return [_json_value(v) for v in value]
+    if isinstance(value, float) and not math.isfinite(value):
+        return str(value)
+    if isinstance(value, np.generic):
+        return value.item()
+    return value
+
+
+def _algorithm_defaults(sensitivity: Sensitivity) -> dict[str, dict]:
+    """Each algorithm's own hyper-parameters, built with its fixed options (where it has a
+    dataclass of them, as OMOPSO does)."""
+    import dataclasses
+
+    pop_size = sensitivity.runs[sensitivity.problems[0]]["pop_size"]
+    found = {}
+    for algorithm in sensitivity.algorithms:
+        options = sensitivity.algorithm_options.get(algorithm, {})
+        built = make_algorithm(algorithm, pop_size, 2, dict(options))
+        own = getattr(built, "parameters", None)
+        if dataclasses.is_dataclass(own):
+            found[algorithm] = {
+                f.name: _json_value(getattr(own, f.name)) for f in dataclasses.fields(own)
+            }
+        else:
+            found[algorithm] = {}
+    return found
 
 
 def _describe_row(sensitivity: Sensitivity, row) -> str:
