@@ -366,3 +366,30 @@ def test_a_change_of_an_algorithms_defaults_makes_another_analysis(small_referen
     assert sensitivity.algorithm_defaults["omopso-plus"]["distribution_index"] == 30.0
     with pytest.raises(UserError, match="other settings.*algorithm_defaults"):
         run_sensitivity(sensitivity, small_reference, executor=SerialExecutor(), quiet=True)
+
+
+def test_a_study_and_its_report_take_test_problems(tmp_path, capsys):
+    source = write(
+        tmp_path,
+        """
+        [study]
+        seed = 1
+        environments = ["zdt1", "dtlz2"]
+        algorithms = ["omopso", "nsga2"]
+        trials = 1
+        [run]
+        pop_size = 8
+        generations = 4
+        """,
+        "study.toml",
+    )
+    out, report = tmp_path / "study", tmp_path / "report"
+    assert main(["study", str(source), "--out", str(out), "--quiet", "--workers", "1"]) == 0
+    assert main(["held-out", str(out), "--quiet"]) == 0  # nothing to hold out: left alone
+    assert not list(out.rglob("held_out.csv"))
+    assert main(["report", str(out), "--out", str(report), "--returns", "training"]) == 0
+    summary = json.loads((report / "summary.json").read_text())
+    assert set(summary["environments"]) == {"zdt1", "dtlz2"}
+    # the report reads ZDT1's minimised objectives negated: its reference front is -f
+    front = np.loadtxt(report / "reference_fronts" / "zdt1.csv", delimiter=",", skiprows=1)
+    assert (front <= 0).all()

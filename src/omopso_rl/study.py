@@ -32,6 +32,7 @@ from .problem import check_bounds
 from .runner import RunSpec
 from .runner import run as run_spec
 from .seeding import derive_seed
+from .testproblems import is_test_problem
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -232,7 +233,8 @@ def build_study(data: dict, source: str = "study file", overrides: dict | None =
     algorithms = _names(source, "study.algorithms", head["algorithms"])
     try:
         for env_id in environments:
-            check_env_id(env_id)
+            if not is_test_problem(env_id):  # pymoo's test problems run like environments
+                check_env_id(env_id)
         for name in algorithms:
             check_algorithm(name)
     except UserError as error:

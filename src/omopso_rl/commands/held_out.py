@@ -64,6 +64,8 @@ def run(args: argparse.Namespace) -> int:
             first = load_run(folder)
         except UserError:
             continue
+        if first.policy is None:  # a test problem's run: nothing to evaluate
+            continue
         check_memory(
             RunSpec(
                 env_id=first.env_id,
