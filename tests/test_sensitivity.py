@@ -223,8 +223,19 @@ def test_morris_ranks_first_the_only_parameter_that_matters(tmp_path):
         assert max(mu_star, key=mu_star.get) == "pop_size", (response, mu_star)
         others = [v for name, v in mu_star.items() if name != "pop_size"]
         assert max(others) < 0.25 * mu_star["pop_size"], (response, mu_star)
-    # every run got the design's values: its swarm (pBest = initial swarm) is its pop_size
     design = {int(r["point"]): r for r in read_csv(out / "design.csv")}
+    # main effects: the mean HV of the points at each swarm size, larger swarms better
+    hv = {}
+    for row in read_csv(out / "responses.csv"):
+        hv.setdefault(int(design[int(row["point"])]["pop_size"]), []).append(float(row["hv"]))
+    effects = {
+        float(r["value"]): float(r["mean"])
+        for r in read_csv(out / "main_effects.csv")
+        if r["parameter"] == "pop_size" and r["response"] == "hv"
+    }
+    assert effects == pytest.approx({float(k): np.mean(v) for k, v in hv.items()})
+    assert effects[1024.0] > effects[16.0]
+    # every run got the design's values: its swarm (pBest = initial swarm) is its pop_size
     for folder in (out / "runs").glob("zdt1/omopso/point_*/replicate_*"):
         config = json.loads((folder / "config.json").read_text())
         point = config["sensitivity"]["point"]

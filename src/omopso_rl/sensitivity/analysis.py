@@ -241,3 +241,41 @@ def _indices(sensitivity: Sensitivity, Y: np.ndarray, seed: int) -> dict[str, np
     # SALib returns masked arrays for some indices; a masked or undefined value (e.g. Sobol
     # indices of a constant response) becomes NaN.
     return {c: np.ma.filled(np.ma.asarray(result[c], dtype=float), np.nan) for c in columns}
+
+
+def main_effects(sensitivity: Sensitivity, responses: Responses) -> list[dict]:
+    """The mean response at each value of each parameter, over the design points that have it.
+
+    Morris designs hold each parameter at ``levels`` values; a Sobol design's values are
+    grouped into quartiles (``value`` = the quartile's mean). A crude but direct reading of
+    which end of a range a response prefers, beside the indices.
+    """
+    rows = []
+    design = sensitivity.design
+    for algorithm in sensitivity.algorithms:
+        for problem in sensitivity.problems:
+            for response in RESPONSES:
+                Y = responses.mean(sensitivity, algorithm, problem, response)
+                for j, parameter in enumerate(sensitivity.parameters):
+                    x = design[:, j]
+                    if sensitivity.method == "morris":
+                        groups = np.unique(np.round(x, 12), return_inverse=True)[1]
+                    else:
+                        edges = np.quantile(x, [0.25, 0.5, 0.75])
+                        groups = np.searchsorted(edges, x, side="right")
+                    for group in np.unique(groups):
+                        chosen = (groups == group) & np.isfinite(Y)
+                        if not chosen.any():
+                            continue
+                        rows.append(
+                            {
+                                "algorithm": algorithm,
+                                "problem": problem,
+                                "response": response,
+                                "parameter": parameter.name,
+                                "value": float(np.mean([parameter.value(v) for v in x[chosen]])),
+                                "mean": float(Y[chosen].mean()),
+                                "points": int(chosen.sum()),
+                            }
+                        )
+    return rows

@@ -3,7 +3,10 @@
 - ``design.csv``: every design point, with the value each run got (integers rounded);
 - ``responses.csv``: HV and IGD+ of every run (algorithm, problem, point, replicate, seed);
 - ``sensitivity.csv``: per algorithm, problem, response and parameter the method's indices
-  (Morris: ``mu_star, mu_star_conf, sigma, mu``; Sobol: ``S1, S1_conf, ST, ST_conf``);
+  (Morris: ``mu_star, mu_star_conf, sigma, mu, noise_floor``; Sobol: ``S1, S1_conf, ST,
+  ST_conf``);
+- ``main_effects.csv``: the mean response at each value of each parameter
+  (:func:`~.analysis.main_effects`);
 - ``figures/``: per problem, μ*–σ (Morris) and bars with confidence intervals (μ* for Morris,
   S1 and ST for Sobol), each as PNG and SVG;
 - ``summary.json``: the settings, the normalisation per problem, every index, the parameters
@@ -28,11 +31,18 @@ from ..algorithms.registry import ALGORITHMS, make_algorithm
 from ..outputs import write_text_atomic
 from ..plots import display_name, save_figure
 from ..statistics import json_ready
-from .analysis import RESPONSES, analyse, compute_responses, index_columns
+from .analysis import RESPONSES, analyse, compute_responses, index_columns, main_effects
 from .settings import RUN_PARAMETERS, Sensitivity
 
 RESPONSE_LABELS = {"hv": "HV (higher is better)", "igd_plus": "IGD+ (lower is better)"}
-FILES = ("design.csv", "responses.csv", "sensitivity.csv", "summary.json", "budgets.csv")
+FILES = (
+    "design.csv",
+    "responses.csv",
+    "sensitivity.csv",
+    "main_effects.csv",
+    "summary.json",
+    "budgets.csv",
+)
 
 
 def _write_csv(path: Path, columns: list[str], rows: list[dict]) -> None:
@@ -153,6 +163,12 @@ def write_outputs(sensitivity: Sensitivity, out: Path, source: str | None = None
         out / "sensitivity.csv",
         ["algorithm", "problem", "response", "parameter", *columns],
         rows,
+    )
+    effects = main_effects(sensitivity, responses)
+    _write_csv(
+        out / "main_effects.csv",
+        ["algorithm", "problem", "response", "parameter", "value", "mean", "points"],
+        effects,
     )
     main_index = "mu_star" if method == "morris" else "ST"
     figures = draw_figures(sensitivity, rows, out / "figures")
