@@ -6,6 +6,13 @@ import argparse
 import math
 
 
+def folder_path(text: str) -> str:
+    """A folder given on the command line: an empty string is refused (it would mean ".")."""
+    if not text.strip():
+        raise argparse.ArgumentTypeError("expected a folder, got an empty string")
+    return text
+
+
 def positive_int(text: str) -> int:
     value = _int(text)
     if value < 1:
@@ -72,6 +79,28 @@ def open_unit_float(text: str) -> float:
     if not 0.0 < value < 1.0:
         raise argparse.ArgumentTypeError(f"must lie in (0, 1), got {text!r}")
     return value
+
+
+def positive_float(text: str) -> float:
+    """A finite number above 0 (e.g. a frame rate)."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"must be a positive number, got {text!r}")
+    return value
+
+
+def frame_size(text: str) -> tuple[int, int]:
+    """``"320x240"`` -> ``(320, 240)`` (see :func:`omopso_rl.render.parse_size`)."""
+    from ..errors import UserError
+    from ..render import parse_size
+
+    try:
+        return parse_size(text)
+    except UserError as error:
+        raise argparse.ArgumentTypeError(str(error)) from None
 
 
 def key_value(text: str) -> tuple[str, object]:
