@@ -255,6 +255,9 @@ def test_outputs_of_a_finished_analysis(small_reference):
         "algorithm", "problem", "response", "parameter", "mu_star", "mu_star_conf", "sigma", "mu",
         "noise_floor",
     }  # fmt: skip
+    for row in rows:  # every index is a plain number; no noise floor from one replicate
+        assert all(np.isfinite(float(row[c])) for c in ("mu_star", "mu_star_conf", "sigma", "mu"))
+        assert np.isnan(float(row["noise_floor"]))
     responses = read_csv(small_reference / "responses.csv")
     assert len(responses) == 16
     hv = np.array([float(r["hv"]) for r in responses])

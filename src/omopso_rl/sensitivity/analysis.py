@@ -102,7 +102,7 @@ def noise_floor(values: np.ndarray, levels: int) -> float:
         return float("nan")
     sigma = float(np.sqrt(np.mean(np.var(values, axis=1, ddof=1))))
     delta = levels / (2.0 * (levels - 1))
-    return 2.0 * sigma / (delta * np.sqrt(np.pi * replicates))
+    return float(2.0 * sigma / (delta * np.sqrt(np.pi * replicates)))
 
 
 def final_set(record, returns: str) -> np.ndarray:
