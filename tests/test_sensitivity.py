@@ -184,6 +184,7 @@ BAD = [
     ("trajectories = 2", 'method = "sobol"\nsamples = 6', "power of two"),
     ("trajectories = 2", "trajectories = 2\nrounds = 3", "unknown key sensitivity.rounds"),
     ('algorithms = ["omopso", "omopso-plus"]', 'algorithms = ["pso"]', "unknown algorithm 'pso'"),
+    ('algorithms = ["omopso", "omopso-plus"]', 'algorithms = ["pgmorl"]', "trains on its own"),
     ("evaluations = 200", "evaluations = 200\ngenerations = 3", "both generations and evaluations"),
     ("[run]", "[problems.zdt2]\ngenerations = 3\n[run]", "not in sensitivity.problems"),
 ]

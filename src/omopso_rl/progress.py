@@ -46,12 +46,24 @@ class GenerationRate:
         row = self.row
         if row is None:
             return f"generation 0/{self.total}"
+        if "budget_steps" in row:  # an algorithm that trains on its own: its steps
+            return self._steps_text(row)
         done = int(row["generation"]) + 1
         elapsed = float(row.get("wall_time_s", 0.0))
         parts = [f"generation {done}/{self.total}"]
         if elapsed > 0:
             parts.append(f"{row['steps'] / elapsed:,.0f} steps/s")
             parts.append(f"{duration(elapsed / done * (self.total - done))} left")
+        return ", ".join(parts)
+
+    @staticmethod
+    def _steps_text(row: dict) -> str:
+        steps, budget = int(row["steps"]), int(row["budget_steps"])
+        elapsed = float(row.get("wall_time_s", 0.0))
+        parts = [f"steps {steps:,}/{budget:,}"]
+        if elapsed > 0 and steps > 0:
+            parts.append(f"{steps / elapsed:,.0f} steps/s")
+            parts.append(f"{duration(elapsed / steps * max(0, budget - steps))} left")
         return ", ".join(parts)
 
 
@@ -76,13 +88,24 @@ class RunProgress:
 
     def __call__(self, row: dict) -> None:
         self.rate.update(row)
+        by_steps = "budget_steps" in row  # an algorithm that trains on its own (PGMORL)
         if self.terminal:
             if self.bar is None:  # created on the first generation, after all checks passed
                 from tqdm import tqdm
 
                 self.bar = tqdm(
-                    total=self.rate.total, unit="gen", file=self.stream, dynamic_ncols=True
+                    total=row["budget_steps"] if by_steps else self.rate.total,
+                    unit="step" if by_steps else "gen",
+                    unit_scale=by_steps,
+                    file=self.stream,
+                    dynamic_ncols=True,
                 )
+            if by_steps:
+                self.bar.set_postfix(
+                    round=row["generation"], front=row["front_size"], refresh=False
+                )
+                self.bar.update(int(row["steps"]) - self.bar.n)
+                return
             self.bar.set_postfix(
                 evals=f"{row['evaluations']:,}",
                 steps=f"{row['steps']:,}",
@@ -92,7 +115,7 @@ class RunProgress:
             self.bar.update(1)
             return
         now = self.clock()
-        last = int(row["generation"]) + 1 == self.rate.total
+        last = not by_steps and int(row["generation"]) + 1 == self.rate.total
         if last or self._last is None or now - self._last >= self.interval:
             self._last = now
             print(
@@ -197,6 +220,11 @@ class JobsProgress:
         if entry is None:
             return
         entry["rate"].update(row)
+        if entry["bar"] is not None and "budget_steps" in row:  # a bar over its steps
+            entry["bar"].total = int(row["budget_steps"])
+            entry["bar"].n = int(row["steps"])
+            entry["bar"].refresh()
+            return
         if entry["bar"] is not None:
             entry["bar"].n = int(row["generation"]) + 1
             entry["bar"].set_postfix(steps=f"{row['steps']:,}", refresh=False)

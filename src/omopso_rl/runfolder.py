@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import UserError
-from .policies import PolicySpec
+from .policies import OPTIONAL_FIELDS, PolicySpec
 from .testproblems import DECISION_VECTOR
 
 RUN_FILES = (
@@ -67,6 +67,29 @@ class RunRecord:
     @property
     def trial(self) -> int | None:
         return self.config.get("trial")
+
+    def evaluation_settings(
+        self,
+        episodes: int,
+        engine: str | None = None,
+        workers: int = 1,
+        max_episode_steps: int | None = None,
+    ):
+        """Settings that evaluate this run's policies as the run did (its episode cap, its
+        discount and its policy architecture, whatever algorithm trained them)."""
+        from .evaluation import DEFAULT_ENGINE, EvaluationSettings
+
+        return EvaluationSettings(
+            env_id=self.env_id,
+            episodes=episodes,
+            hidden=self.policy.hidden,
+            activation=self.policy.activation,
+            max_episode_steps=max_episode_steps or self.config.get("max_episode_steps"),
+            gamma=float(self.config.get("gamma", 1.0)),
+            engine=engine or DEFAULT_ENGINE,
+            workers=workers,
+            policy=self.policy,
+        )
 
 
 def _write_csv(path: Path, header: list[str], rows) -> None:
@@ -159,6 +182,7 @@ def _save_policies(path: Path, record: RunRecord) -> None:
         action_low=np.asarray(spec.action_low, dtype=np.float64),
         action_high=np.asarray(spec.action_high, dtype=np.float64),
         env_id=record.config["env_id"],
+        **spec_options(spec),
     )
 
 
@@ -232,6 +256,11 @@ def _write_run(path: Path, record: RunRecord) -> Path:
         shutil.rmtree(partial, ignore_errors=True)
         raise
     return path
+
+
+def spec_options(spec: PolicySpec) -> dict:
+    """The optional policy fields that differ from the paper's policy (none for it)."""
+    return {key: value for key, value in spec.to_dict().items() if key in OPTIONAL_FIELDS}
 
 
 def _read_csv(path: Path) -> tuple[list[str], np.ndarray]:
@@ -347,11 +376,14 @@ def check_config(
                 "config.json describes a policy but policies.npz holds decision vectors"
             )
         return
-    if "hidden" in config and list(config["hidden"]) != list(policy.hidden):
+    # A policy trained elsewhere (PGMORL's: optional fields in "policy") has its own
+    # architecture; "hidden" and "activation" are then the job's settings, checked by "policy".
+    own = not any(key in config.get("policy", {}) for key in OPTIONAL_FIELDS)
+    if own and "hidden" in config and list(config["hidden"]) != list(policy.hidden):
         raise ValueError(
             f"config.json names hidden {config['hidden']!r}, policies.npz {list(policy.hidden)!r}"
         )
-    if "activation" in config and config["activation"] != policy.activation:
+    if own and "activation" in config and config["activation"] != policy.activation:
         raise ValueError(
             f"config.json names activation {config['activation']!r}, "
             f"policies.npz {policy.activation!r}"

@@ -25,7 +25,7 @@ from importlib.metadata import PackageNotFoundError, version
 import numpy as np
 from pymoo.core.problem import Problem
 
-from .algorithms.registry import check_algorithm, make_algorithm
+from .algorithms.registry import check_algorithm, check_settings, kind, make_algorithm, run_adapter
 from .archive import non_dominated
 from .errors import UserError
 from .evaluation import DEFAULT_ENGINE
@@ -79,12 +79,17 @@ class RunSpec:
     def check_settings(self) -> None:
         """Every check a run makes before its first evaluation, made now (one line each),
         and whether it fits in memory (:meth:`check_resources`)."""
-        from .envs import check_env_id, describe
+        from .envs import check_env_id
         from .evaluation import EvaluationSettings
         from .policies import PolicySpec
 
         self.check()
         if is_test_problem(self.env_id):  # no environment, no network, no episodes
+            if kind(self.algorithm) == "run":
+                raise UserError(
+                    f"{self.algorithm} trains on environments; a test problem needs a pymoo "
+                    "Algorithm"
+                )
             self.check_resources()
             n_obj = TEST_PROBLEMS[self.env_id][1]
             make_algorithm(self.algorithm, self.pop_size, n_obj, dict(self.algorithm_options))
@@ -102,8 +107,7 @@ class RunSpec:
         )
         PolicySpec(1, "continuous", 1, self.hidden, self.activation)  # checks both
         self.check_resources()  # before building the algorithm, which may be large too
-        n_obj = describe(self.env_id)[2]
-        make_algorithm(self.algorithm, self.pop_size, n_obj, dict(self.algorithm_options))
+        check_settings(self.algorithm, self)  # a pymoo Algorithm is built; an adapter checks
 
     def check_resources(self) -> None:
         """Raise a one-line UserError if this run cannot fit in the available memory."""
@@ -173,8 +177,14 @@ def build_problem(spec: RunSpec) -> Problem:
 
 
 def run(spec: RunSpec, progress: Progress | None = None) -> RunRecord:
-    """Run ``spec`` and return its record (final front, policies, history)."""
+    """Run ``spec`` and return its record (final front, policies, history).
+
+    A pymoo Algorithm is stepped here generation by generation; an algorithm that trains on
+    its own (registry kind ``"run"``) is handed the whole run by its adapter.
+    """
     spec.check()
+    if kind(spec.algorithm) == "run":
+        return run_adapter(spec.algorithm)(spec, progress)
     problem = build_problem(spec)
     # Records hold maximised returns for environments, minimised objectives for test problems.
     minimise = isinstance(problem, TestProblem)

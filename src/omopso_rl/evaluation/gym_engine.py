@@ -25,9 +25,19 @@ def instability_count(env) -> int:
     )
 
 
-def run_episode(env, spec: PolicySpec, layers, reset_seed: int, rng, gamma: float, observe=None):
+def run_episode(
+    env,
+    spec: PolicySpec,
+    layers,
+    reset_seed: int,
+    rng,
+    gamma: float,
+    normaliser=None,
+    observe=None,
+):
     """One episode: returns (vector return, steps, diverged).
 
+    ``normaliser`` is the policy's observation normaliser (:meth:`PolicySpec.normaliser`).
     ``observe(step)``, if given, is called after the reset (step 0) and after each step that
     did not diverge, with the environment in that state (this is how videos are drawn).
     """
@@ -38,7 +48,7 @@ def run_episode(env, spec: PolicySpec, layers, reset_seed: int, rng, gamma: floa
     total = None
     discount, steps = 1.0, 0
     while True:
-        logits = spec.logits(layers, np.ravel(obs))
+        logits = spec.logits(layers, spec.normalise(np.ravel(obs), normaliser))
         action = spec.actions(logits, rng.random() if spec.action_type == "discrete" else None)
         if spec.action_type == "discrete":
             action = int(action)
@@ -65,18 +75,23 @@ def evaluate(settings: EvaluationSettings, weights: np.ndarray, seed: int) -> Ev
     """Evaluate each policy on ``settings.episodes`` seeded episodes, sequentially."""
     env = make_env(settings.env_id, settings.max_episode_steps)
     try:
-        spec = PolicySpec.from_spaces(
-            env.observation_space, env.action_space, settings.hidden, settings.activation
-        )
+        spec = settings.policy_spec(env.observation_space, env.action_space)
         n_objectives = int(np.prod(env.unwrapped.reward_space.shape))
         returns = np.empty((len(weights), settings.episodes, n_objectives))
         steps = diverged = 0
         for i, theta in enumerate(weights):
             layers = spec.unflatten(theta)
+            normaliser = spec.normaliser(theta)
             for j in range(settings.episodes):
                 rng = action_generator(seed, j)
                 ret, n, bad = run_episode(
-                    env, spec, layers, episode_reset_seed(seed, j), rng, settings.gamma
+                    env,
+                    spec,
+                    layers,
+                    episode_reset_seed(seed, j),
+                    rng,
+                    settings.gamma,
+                    normaliser,
                 )
                 returns[i, j] = ret
                 steps += n

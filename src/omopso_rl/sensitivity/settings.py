@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..algorithms.registry import ALGORITHMS, check_algorithm, make_algorithm
+from ..algorithms.registry import ALGORITHMS, check_algorithm, kind, make_algorithm
 from ..envs import check_env_id, describe
 from ..errors import UserError
 from ..evaluation import DEFAULT_ENGINE, ENGINES
@@ -451,6 +451,11 @@ def build(
             check_algorithm(name)
         except UserError as error:
             raise UserError(f"{source}: {error}") from None
+        if kind(name) != "population":
+            raise UserError(
+                f"{source}: {name} trains on its own; a sensitivity analysis takes pymoo "
+                "Algorithms (their options are checked by building them)"
+            )
     n_obj = {problem: _check_problem(source, problem) for problem in problems}
     for problem in data.get("problems", {}):
         if problem not in problems:
