@@ -9,7 +9,17 @@ from importlib import import_module
 from . import __version__
 from .errors import UserError
 
-COMMANDS = ("run", "evaluate", "held_out", "study", "report", "stats", "envs", "render")
+COMMANDS = (
+    "run",
+    "evaluate",
+    "held_out",
+    "study",
+    "sensitivity",
+    "report",
+    "stats",
+    "envs",
+    "render",
+)
 
 
 class OneLineParser(argparse.ArgumentParser):

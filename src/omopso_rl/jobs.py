@@ -326,6 +326,28 @@ def write_failures(failures: Iterable[tuple[Job, JobFailure]], out: Path) -> Non
 # Running
 
 
+def capped_workers(workers: int | None, pending: int, per_job: int) -> int:
+    """Parallel jobs on this machine: ``workers`` (None: all cores), but no more than its
+    cores, the ``pending`` jobs and the jobs of ``per_job`` bytes that fit in memory (said
+    in one line when capped)."""
+    import sys
+
+    from .resources import cap_workers, fitting_workers, format_bytes
+
+    workers, note = cap_workers(workers, "workers")
+    workers = min(workers, pending)
+    fitting = fitting_workers(per_job, workers)
+    if fitting < workers:
+        note = (
+            f"workers: {workers} capped to {fitting}, as many jobs of about "
+            f"{format_bytes(per_job)} as fit in memory"
+        )
+        workers = fitting
+    if note:
+        print(f"omopso-rl: note: {note}", file=sys.stderr)
+    return workers
+
+
 def execute(item: tuple[Job, RunSpec]) -> RunRecord:
     """Run one ``(job, spec)`` (in a worker): its :class:`~omopso_rl.runfolder.RunRecord`.
 

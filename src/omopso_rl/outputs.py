@@ -88,8 +88,17 @@ REPORT_FOLDER = OutputKind("report folder", True, _report_folder)
 EVALUATION_CSV = OutputKind("evaluation table (CSV)", False, _evaluate_csv)
 STATS_JSON = OutputKind("statistics file (JSON)", False, _stats_json)
 STUDY_FOLDER = OutputKind("study folder", True, None)
+SENSITIVITY_FOLDER = OutputKind("sensitivity folder", True, None)
 VIDEO_FOLDER = OutputKind("video folder", True, _video_folder)
-KINDS = (RUN_FOLDER, REPORT_FOLDER, EVALUATION_CSV, STATS_JSON, STUDY_FOLDER, VIDEO_FOLDER)
+KINDS = (
+    RUN_FOLDER,
+    REPORT_FOLDER,
+    EVALUATION_CSV,
+    STATS_JSON,
+    STUDY_FOLDER,
+    SENSITIVITY_FOLDER,
+    VIDEO_FOLDER,
+)
 
 
 def _probe(folder: Path) -> None:

@@ -123,7 +123,11 @@ def spec_memory(spec) -> MemoryEstimate:
     """:func:`run_memory` of a :class:`~omopso_rl.runner.RunSpec` (reads the environment)."""
     from .envs import describe
     from .policies import PolicySpec
+    from .testproblems import TEST_PROBLEMS
 
+    if spec.env_id in TEST_PROBLEMS:  # decision vectors, no episodes
+        n_var, n_objectives = TEST_PROBLEMS[spec.env_id]
+        return run_memory(n_var, n_objectives, spec.pop_size, 1, spec.generations, 1)
     observation_space, action_space, n_objectives = describe(spec.env_id)
     policy = PolicySpec.from_spaces(observation_space, action_space, spec.hidden, spec.activation)
     return run_memory(

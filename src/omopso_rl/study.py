@@ -32,6 +32,7 @@ from .problem import check_bounds
 from .runner import RunSpec
 from .runner import run as run_spec
 from .seeding import derive_seed
+from .testproblems import is_test_problem
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -232,7 +233,8 @@ def build_study(data: dict, source: str = "study file", overrides: dict | None =
     algorithms = _names(source, "study.algorithms", head["algorithms"])
     try:
         for env_id in environments:
-            check_env_id(env_id)
+            if not is_test_problem(env_id):  # pymoo's test problems run like environments
+                check_env_id(env_id)
         for name in algorithms:
             check_algorithm(name)
     except UserError as error:
@@ -512,20 +514,6 @@ def run_study(
 def study_workers(study: Study, pending: int) -> int | None:
     """The parallel jobs of ``study``: as asked, but on this machine no more than its cores,
     the pending jobs and what fits in memory (said in one line when capped)."""
-    from .resources import cap_workers, fitting_workers, format_bytes
-
     if study.address is not None:  # a cluster: its own resources decide
         return study.workers
-    workers, note = cap_workers(study.workers, "workers")
-    workers = min(workers, pending)
-    per_job = job_memory(study)
-    fitting = fitting_workers(per_job, workers)
-    if fitting < workers:
-        note = (
-            f"workers: {workers} capped to {fitting}, as many jobs of about "
-            f"{format_bytes(per_job)} as fit in memory"
-        )
-        workers = fitting
-    if note:
-        print(f"omopso-rl: note: {note}", file=sys.stderr)
-    return workers
+    return jobs.capped_workers(study.workers, pending, job_memory(study))
