@@ -21,9 +21,10 @@ from pymoo.indicators.igd_plus import IGDPlus
 from omopso_rl.cli import main
 from omopso_rl.errors import UserError
 from omopso_rl.indicators import normalise
-from omopso_rl.plots import plot_critical_difference, plot_front
+from omopso_rl.plots import display_name, plot_critical_difference, plot_front
 from omopso_rl.policies import PolicySpec
-from omopso_rl.report import build_report, evolution_curves
+from omopso_rl.report import build_report, efficiency_markdown, evolution_curves
+from omopso_rl.report.numbers import sample_efficiency
 from omopso_rl.report.tables import cell_text, table_decimals
 from omopso_rl.runfolder import HISTORY_COLUMNS, RunRecord, write_run
 
@@ -525,3 +526,50 @@ def test_report_arrows_follow_the_chosen_reference(study, tmp_path):
         assert cells["omopso"]["vs_reference"] in ("better", "worse", "tie")
     assert "NSGA-II significantly" in (out / "index.html").read_text()
     assert "NSGA-II significantly" in (out / "table.tex").read_text()
+
+
+def test_sample_efficiency_finds_the_first_generation_that_reaches_the_target():
+    def curve(means, steps):
+        return {"generation": list(range(len(means))), "x": steps, "mean": means}
+
+    hv = {
+        "e": {
+            "omopso": curve([0.1, 0.3, 0.5], [100.0, 200.0, 400.0]),
+            "fast": curve([0.2, 0.5, 0.7], [50.0, 100.0, 150.0]),  # reaches 0.5 at 100 steps
+            "slow": curve([0.1, 0.2, 0.4], [100.0, 200.0, 300.0]),  # never reaches 0.5
+        },
+        "f": {"fast": curve([0.9], [10.0])},  # no baseline: no row
+    }
+    rows = {r["algorithm"]: r for r in sample_efficiency(hv, "omopso")}
+    assert set(rows) == {"fast", "slow"}
+    assert rows["fast"]["target_hv"] == 0.5 and rows["fast"]["baseline_steps"] == 400.0
+    assert rows["fast"]["generation"] == 1 and rows["fast"]["steps"] == 100.0
+    assert rows["fast"]["fraction"] == pytest.approx(0.25)
+    assert rows["slow"]["steps"] is None and rows["slow"]["fraction"] is None
+    assert rows["slow"]["final_hv"] == 0.4
+    table = efficiency_markdown(list(rows.values()))
+    assert "| 0.25 |" in table and "not reached (final 0.4000)" in table
+
+
+def test_report_writes_the_sample_efficiency_against_its_reference(default_report):
+    summary = json.loads((default_report / "summary.json").read_text())
+    rows = summary["sample_efficiency"]
+    assert {(r["env"], r["algorithm"]) for r in rows} == {
+        (env, a) for env in ENVIRONMENTS for a in ("nsga2", "moead")
+    }
+    assert all(r["baseline"] == "omopso" for r in rows)
+    with open(default_report / "sample_efficiency.csv") as handle:
+        assert len(list(csv.DictReader(handle))) == len(rows)
+    assert "Sample efficiency" in (default_report / "index.html").read_text()
+
+
+def test_ranks_markdown_holds_the_summarys_ranks_and_tests(default_report):
+    summary = json.loads((default_report / "summary.json").read_text())
+    lines = (default_report / "ranks.md").read_text().splitlines()
+    assert lines[0].split(" | ")[-1] == "Overall |"
+    rows = {line.split(" | ")[0].lstrip("| "): line.split(" | ")[1:] for line in lines[2:]}
+    for algorithm, rank in summary["overall"]["average_ranks"].items():
+        assert float(rows[display_name(algorithm)][-1].rstrip(" |")) == pytest.approx(
+            rank, abs=0.005
+        )
+    assert "Friedman p-value" in rows and "Nemenyi CD" in rows

@@ -7,8 +7,12 @@
 - ``final_indicators.csv``: HV, IGD+ and GD+ of every run's final set (long form), on the
   returns the report shows: held-out (default) or training (``returns``);
 - ``indicators.csv``: HV, IGD+ and GD+ of every run at every generation, on training returns;
+- ``ranks.md``: average ranks, Friedman test and Nemenyi CD per indicator and pooled;
 - ``table.md``, ``table.tex``, ``table.csv``: Table 1 (final sets, mean ± std, best and
   second marks, rank-sum arrows of the reference algorithm against each other one);
+- ``sample_efficiency.csv``, ``sample_efficiency.md``: the environment steps each algorithm needs
+  to reach the reference algorithm's final mean HV (training returns, per generation), as a
+  fraction of the reference algorithm's steps;
 - ``figures/``: fronts per environment (Fig. 1), indicator evolution (Fig. 2), CD diagrams
   (Fig. 3), each as PNG and SVG;
 - ``summary.json``: every number above; ``index.html``: one page showing it all, with an
@@ -30,6 +34,7 @@ import numpy as np
 
 from ..errors import UserError
 from ..indicators import HV_REFERENCE_POINT, HVBounds, normalisation_bounds, reference_front
+from ..plots import display_name
 from ..render import Rendering, check_opengl
 from ..statistics import REFERENCE_ALGORITHM, Observation, json_ready, summarise
 from .figures import BAND, CENTRE, FRONT_SOURCE, best_trial_fronts, draw_figures
@@ -46,15 +51,24 @@ from .numbers import (
     final_rows,
     final_set,
     indicator_rows,
+    sample_efficiency,
 )
 from .page import write_index
-from .tables import format_number, table_latex, table_markdown, table_rows, write_table_csv
+from .tables import (
+    format_number,
+    ranks_markdown,
+    table_latex,
+    table_markdown,
+    table_rows,
+    write_table_csv,
+)
 from .videos import REPORT_RENDERING, render_videos
 
 __all__ = [
     "RunResult",
     "best_trial_fronts",
     "build_report",
+    "efficiency_markdown",
     "evolution_curves",
     "final_observations",
     "final_rows",
@@ -106,6 +120,48 @@ def _bounds_info(bounds: dict[str, HVBounds], left_out: dict[str, int]) -> dict:
         }
         for env, b in bounds.items()
     }
+
+
+EFFICIENCY_FIELDS = (
+    "env",
+    "algorithm",
+    "baseline",
+    "target_hv",
+    "baseline_steps",
+    "generation",
+    "steps",
+    "fraction",
+    "final_hv",
+)
+
+
+def efficiency_markdown(rows: list[dict]) -> str:
+    """The sample-efficiency table as Markdown: one line per environment and algorithm."""
+    if not rows:
+        return ""
+    baseline = display_name(rows[0]["baseline"])
+    lines = [
+        f"| Environment | Algorithm | {baseline}'s final mean HV | {baseline}'s steps "
+        "| Steps to reach it | Fraction |",
+        "|---|---|---:|---:|---:|---:|",
+    ]
+    for r in rows:
+        reached = r["steps"] is not None
+        steps = f"{r['steps']:,.0f}" if reached else f"not reached (final {r['final_hv']:.4f})"
+        fraction = f"{r['fraction']:.2f}" if r["fraction"] is not None else "–"
+        lines.append(
+            f"| {r['env']} | {display_name(r['algorithm'])} | {r['target_hv']:.4f} "
+            f"| {r['baseline_steps']:,.0f} | {steps} | {fraction} |"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def _write_efficiency(out_dir: Path, rows: list[dict]) -> None:
+    with open(out_dir / "sample_efficiency.csv", "w", newline="") as handle:
+        writer = csv.DictWriter(handle, fieldnames=EFFICIENCY_FIELDS)
+        writer.writeheader()
+        writer.writerows({k: ("" if v is None else v) for k, v in r.items()} for r in rows)
+    (out_dir / "sample_efficiency.md").write_text(efficiency_markdown(rows), encoding="utf-8")
 
 
 def build_report(
@@ -206,7 +262,11 @@ def build_report(
         },
     )
     curves = evolution_curves(rows, runs, x_axis)
+    step_curves = curves if x_axis == "steps" else evolution_curves(rows, runs, "steps")
+    efficiency = sample_efficiency(step_curves.get("hv", {}), reference_algorithm)
+    _write_efficiency(out_dir, efficiency)
     (out_dir / "table.md").write_text(table_markdown(summary), encoding="utf-8")
+    (out_dir / "ranks.md").write_text(ranks_markdown(summary), encoding="utf-8")
     (out_dir / "table.tex").write_text(table_latex(summary), encoding="utf-8")
     write_table_csv(summary, out_dir / "table.csv")
     figures = draw_figures(
@@ -267,6 +327,7 @@ def build_report(
         skipped_runs=[{"path": p, "reason": r} for p, r in skipped],
         reference_fronts=_reference_info(references, objective_names, "reference_fronts"),
         evolution=evolution,
+        sample_efficiency=efficiency,
         front_figures=FRONT_SOURCE,
         figures=figures,
         videos=rendered,

@@ -176,3 +176,44 @@ def evolution_curves(rows: list[tuple], runs: list[RunResult], x_axis: str = "ge
         curve["q3"].append(float(q3))
         curve["n"].append(int(len(sample)))
     return curves
+
+
+def sample_efficiency(hv_curves: dict, baseline: str) -> list[dict]:
+    """Steps each algorithm needs to reach ``baseline``'s final mean HV, per environment.
+
+    ``hv_curves`` is the HV part of :func:`evolution_curves` with ``x_axis="steps"``
+    (env -> algorithm -> curves). For every other algorithm, ``steps`` is the mean cumulative
+    environment steps at its first generation whose mean HV over trials reaches the target
+    (no interpolation), and ``fraction`` is that over the baseline's steps at its last
+    generation; both are None where the algorithm never reaches the target.
+    """
+    rows = []
+    for env, per in hv_curves.items():
+        if baseline not in per:
+            continue
+        base = per[baseline]
+        target, base_steps = base["mean"][-1], base["x"][-1]
+        for algorithm, curve in per.items():
+            if algorithm == baseline:
+                continue
+            reached = [i for i, m in enumerate(curve["mean"]) if m >= target]
+            steps = float(curve["x"][reached[0]]) if reached else None
+            fraction = (
+                steps / base_steps
+                if steps is not None and np.isfinite(steps) and base_steps > 0
+                else None
+            )
+            rows.append(
+                {
+                    "env": env,
+                    "algorithm": algorithm,
+                    "baseline": baseline,
+                    "target_hv": float(target),
+                    "baseline_steps": float(base_steps),
+                    "generation": int(curve["generation"][reached[0]]) if reached else None,
+                    "steps": steps,
+                    "fraction": fraction,
+                    "final_hv": float(curve["mean"][-1]),
+                }
+            )
+    return rows

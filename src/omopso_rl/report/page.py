@@ -65,6 +65,32 @@ def _videos_html(env: str, summary: dict) -> str:
     )
 
 
+def _efficiency_html(summary: dict) -> list[str]:
+    rows = summary.get("sample_efficiency") or []
+    if not rows:
+        return []
+    baseline = html.escape(display_name(rows[0]["baseline"]))
+    parts = [
+        "<h2>Sample efficiency</h2>",
+        f"<p class='note'>Environment steps each algorithm needs to reach {baseline}'s final mean "
+        f"HV (training returns, mean over trials, first generation that reaches it), and that as "
+        f"a fraction of {baseline}'s steps; – where it is not reached.</p>",
+        "<table><tr><th>Environment</th><th>Algorithm</th><th>Target HV</th>"
+        f"<th>{baseline}'s steps</th><th>Steps</th><th>Fraction</th></tr>",
+    ]
+    for r in rows:
+        steps = "–" if r["steps"] is None else f"{r['steps']:,.0f}"
+        fraction = "–" if r["fraction"] is None else f"{r['fraction']:.2f}"
+        parts.append(
+            f"<tr><td>{html.escape(r['env'])}</td>"
+            f"<td>{html.escape(display_name(r['algorithm']))}</td>"
+            f"<td>{r['target_hv']:.4f}</td><td>{r['baseline_steps']:,.0f}</td>"
+            f"<td>{steps}</td><td>{fraction}</td></tr>"
+        )
+    parts.append("</table>")
+    return parts
+
+
 def write_index(
     out_dir: Path,
     summary: dict,
@@ -144,6 +170,7 @@ def write_index(
         "final fronts on training returns (lower is better).</p>"
     )
     parts += [_figure_html(stem, env, wide=True) for env, stem in figures["evolution"].items()]
+    parts += _efficiency_html(summary)
     parts.append("<h2>Table 1. Final indicators</h2>")
     parts.append(
         f"<p class='note'>{html.escape(caption or '')} "
@@ -178,6 +205,8 @@ def write_index(
         "table.md",
         "table.tex",
         "table.csv",
+        "sample_efficiency.csv",
+        "ranks.md",
     ]
     links += [
         entry["index"] for per in summary.get("videos", {}).values() for entry in per.values()

@@ -239,32 +239,41 @@ def table_html(summary: dict) -> str:
     return f"<table><tr><th>Environment</th><th>Algorithm</th>{head}</tr>{''.join(body)}</table>"
 
 
-def ranks_html(summary: dict) -> str:
-    """Average ranks, Friedman test and Nemenyi CD as an HTML table."""
+def rank_table(summary: dict) -> tuple[list[str], list[list[str]]]:
+    """Average ranks (one row per algorithm), Friedman χ² and p-value, Nemenyi CD and the number
+    of blocks, per indicator and pooled: the header and the rows as text."""
     names = [*summary["indicators"], "overall"]
-    head = "".join(f"<th>{INDICATOR_LABELS.get(n, 'Overall')}</th>" for n in names)
+    header = ["Average rank", *(INDICATOR_LABELS.get(n, "Overall") for n in names)]
     rows = []
     for algorithm in summary["algorithms"]:
         ranks = [summary[n]["average_ranks"].get(algorithm) for n in names]
-        rows.append(
-            f"<tr><td>{html.escape(display_name(algorithm))}</td>"
-            + "".join(f"<td>{'–' if r is None else f'{r:.2f}'}</td>" for r in ranks)
-            + "</tr>"
-        )
-    stats_rows = []
+        rows.append([display_name(algorithm), *("–" if r is None else f"{r:.2f}" for r in ranks)])
     for label, key in (("Friedman χ²", "statistic"), ("Friedman p-value", "pvalue")):
-        values = [summary[n]["friedman"][key] for n in names]
-        stats_rows.append(
-            f"<tr><th>{label}</th>"
-            + "".join(f"<td>{format_number(v)}</td>" for v in values)
+        rows.append([label, *(format_number(summary[n]["friedman"][key]) for n in names)])
+    rows.append(["Nemenyi CD", *(format_number(summary[n]["critical_difference"]) for n in names)])
+    rows.append(["blocks", *(str(summary[n]["n_blocks"]) for n in names)])
+    return header, rows
+
+
+def ranks_html(summary: dict) -> str:
+    """Average ranks, Friedman test and Nemenyi CD as an HTML table."""
+    header, rows = rank_table(summary)
+    n_algorithms = len(summary["algorithms"])
+    head = "".join(f"<th>{html.escape(h)}</th>" for h in header)
+    body = []
+    for i, row in enumerate(rows):
+        first = "td" if i < n_algorithms else "th"
+        body.append(
+            f"<tr><{first}>{html.escape(row[0])}</{first}>"
+            + "".join(f"<td>{html.escape(v)}</td>" for v in row[1:])
             + "</tr>"
         )
-    cds = [summary[n]["critical_difference"] for n in names]
-    blocks = [summary[n]["n_blocks"] for n in names]
-    stats_rows.append(
-        "<tr><th>Nemenyi CD</th>" + "".join(f"<td>{format_number(v)}</td>" for v in cds) + "</tr>"
-    )
-    stats_rows.append("<tr><th>blocks</th>" + "".join(f"<td>{b}</td>" for b in blocks) + "</tr>")
-    return (
-        f"<table><tr><th>Average rank</th>{head}</tr>{''.join(rows)}{''.join(stats_rows)}</table>"
-    )
+    return f"<table><tr>{head}</tr>{''.join(body)}</table>"
+
+
+def ranks_markdown(summary: dict) -> str:
+    """The same table as :func:`ranks_html`, in Markdown."""
+    header, rows = rank_table(summary)
+    lines = ["| " + " | ".join(header) + " |", "|---" + "|---:" * (len(header) - 1) + "|"]
+    lines += ["| " + " | ".join(row) + " |" for row in rows]
+    return "\n".join(lines) + "\n"
