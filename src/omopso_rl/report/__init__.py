@@ -34,7 +34,6 @@ import numpy as np
 
 from ..errors import UserError
 from ..indicators import HV_REFERENCE_POINT, HVBounds, normalisation_bounds, reference_front
-from ..plots import display_name
 from ..render import Rendering, check_opengl
 from ..statistics import REFERENCE_ALGORITHM, Observation, json_ready, summarise
 from .figures import BAND, CENTRE, FRONT_SOURCE, best_trial_fronts, draw_figures
@@ -55,6 +54,8 @@ from .numbers import (
 )
 from .page import write_index
 from .tables import (
+    EFFICIENCY_FIELDS,
+    efficiency_markdown,
     format_number,
     ranks_markdown,
     table_latex,
@@ -120,40 +121,6 @@ def _bounds_info(bounds: dict[str, HVBounds], left_out: dict[str, int]) -> dict:
         }
         for env, b in bounds.items()
     }
-
-
-EFFICIENCY_FIELDS = (
-    "env",
-    "algorithm",
-    "baseline",
-    "target_hv",
-    "baseline_steps",
-    "generation",
-    "steps",
-    "fraction",
-    "final_hv",
-)
-
-
-def efficiency_markdown(rows: list[dict]) -> str:
-    """The sample-efficiency table as Markdown: one line per environment and algorithm."""
-    if not rows:
-        return ""
-    baseline = display_name(rows[0]["baseline"])
-    lines = [
-        f"| Environment | Algorithm | {baseline}'s final mean HV | {baseline}'s steps "
-        "| Steps to reach it | Fraction |",
-        "|---|---|---:|---:|---:|---:|",
-    ]
-    for r in rows:
-        reached = r["steps"] is not None
-        steps = f"{r['steps']:,.0f}" if reached else f"not reached (final {r['final_hv']:.4f})"
-        fraction = f"{r['fraction']:.2f}" if r["fraction"] is not None else "–"
-        lines.append(
-            f"| {r['env']} | {display_name(r['algorithm'])} | {r['target_hv']:.4f} "
-            f"| {r['baseline_steps']:,.0f} | {steps} | {fraction} |"
-        )
-    return "\n".join(lines) + "\n"
 
 
 def _write_efficiency(out_dir: Path, rows: list[dict]) -> None:

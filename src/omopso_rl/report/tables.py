@@ -277,3 +277,37 @@ def ranks_markdown(summary: dict) -> str:
     lines = ["| " + " | ".join(header) + " |", "|---" + "|---:" * (len(header) - 1) + "|"]
     lines += ["| " + " | ".join(row) + " |" for row in rows]
     return "\n".join(lines) + "\n"
+
+
+EFFICIENCY_FIELDS = (
+    "env",
+    "algorithm",
+    "baseline",
+    "target_hv",
+    "baseline_steps",
+    "generation",
+    "steps",
+    "fraction",
+    "final_hv",
+)
+
+
+def efficiency_markdown(rows: list[dict]) -> str:
+    """The sample-efficiency table as Markdown: one line per environment and algorithm."""
+    if not rows:
+        return ""
+    baseline = display_name(rows[0]["baseline"])
+    lines = [
+        f"| Environment | Algorithm | {baseline}'s final mean HV | {baseline}'s steps "
+        "| Steps to reach it | Fraction |",
+        "|---|---|---:|---:|---:|---:|",
+    ]
+    for r in rows:
+        reached = r["steps"] is not None
+        steps = f"{r['steps']:,.0f}" if reached else f"not reached (final {r['final_hv']:.4f})"
+        fraction = f"{r['fraction']:.2f}" if r["fraction"] is not None else "–"
+        lines.append(
+            f"| {r['env']} | {display_name(r['algorithm'])} | {r['target_hv']:.4f} "
+            f"| {r['baseline_steps']:,.0f} | {steps} | {fraction} |"
+        )
+    return "\n".join(lines) + "\n"
