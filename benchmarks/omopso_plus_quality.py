@@ -25,6 +25,7 @@ import numpy as np
 from pymoo.algorithms.moo.nsga2 import NSGA2
 from pymoo.optimize import minimize
 from pymoo.problems import get_problem
+from pymoo.util.ref_dirs import get_reference_directions
 
 from omopso_rl.algorithms.omopso import OMOPSO, PLUS_ADDITIONS, PLUS_KEPT, OMOPSOParameters
 
@@ -66,14 +67,16 @@ ALGORITHM_SETS: dict[str, dict[str, dict]] = {
 
 
 def true_front(name: str) -> np.ndarray:
+    """pymoo's true front; for WFG 1,000 points along as many uniform directions."""
     problem = get_problem(name, **PROBLEMS[name])
     if name.startswith("wfg"):
-        return problem.pareto_front(n_pareto_points=1000)
+        directions = get_reference_directions("das-dennis", problem.n_obj, n_partitions=999)
+        return problem.pareto_front(ref_dirs=directions)
     return problem.pareto_front()
 
 
-def one_run(job: tuple[str, str, dict, int]) -> dict:
-    name, label, options, seed = job
+def one_run(job: tuple[str, str, dict, int, np.ndarray]) -> dict:
+    name, label, options, seed, front = job
     problem = get_problem(name, **PROBLEMS[name])
     if label == "nsga2":
         algorithm = NSGA2(pop_size=POP_SIZE)
@@ -84,7 +87,6 @@ def one_run(job: tuple[str, str, dict, int]) -> dict:
     seconds = time.perf_counter() - start
     if result.algorithm.evaluator.n_eval != POP_SIZE * GENERATIONS:
         raise RuntimeError(f"{label} spent {result.algorithm.evaluator.n_eval} evaluations")
-    front = true_front(name)
     reference = 1.1 * front.max(axis=0)
     F = result.opt.get("F")
     return {
@@ -107,8 +109,9 @@ def main() -> int:
     args = parser.parse_args()
 
     algorithms = ALGORITHM_SETS[args.set]
+    fronts = {p: true_front(p) for p in args.problems}  # before any run: a failure costs nothing
     jobs = [
-        (p, label, options, s)
+        (p, label, options, s, fronts[p])
         for p in args.problems
         for label, options in algorithms.items()
         for s in range(args.seeds)
