@@ -175,10 +175,11 @@ def _check_type(where: str, value, kinds: tuple[type, ...], what: str) -> None:
         raise UserError(f"{where} must be {what}, got {value!r}")
 
 
-def _check_table(source: str, section: str, table: dict) -> None:
+def check_table(source: str, section: str, table, schema: dict) -> None:
+    """One line for a ``[section]`` that is not a table, an unknown key or a value of a wrong
+    type; ``schema`` maps each key to (accepted types, what to say)."""
     if not isinstance(table, dict):
         raise UserError(f"{source}: [{section}] must be a table")
-    schema = SCHEMA[section]
     for key, value in table.items():
         if key not in schema:
             raise UserError(f"{source}: unknown key {section}.{key} (known: {', '.join(schema)})")
@@ -186,17 +187,23 @@ def _check_table(source: str, section: str, table: dict) -> None:
         _check_type(f"{source}: {section}.{key}", value, kinds, what)
 
 
-def parse_study(text: str, source: str = "study file") -> dict:
-    """The tables of a study file, checked for unknown sections, unknown keys and types."""
+def load_toml(text: str, source: str, sections) -> dict:
+    """The tables of a TOML file, refusing invalid TOML and unknown sections in one line."""
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as error:
         raise UserError(f"{source} is not valid TOML: {error}") from None
     for section in data:
-        if section not in SECTIONS:
-            raise UserError(f"{source}: unknown section [{section}] (known: {', '.join(SECTIONS)})")
-    for section in SCHEMA:
-        _check_table(source, section, data.get(section, {}))
+        if section not in sections:
+            raise UserError(f"{source}: unknown section [{section}] (known: {', '.join(sections)})")
+    return data
+
+
+def parse_study(text: str, source: str = "study file") -> dict:
+    """The tables of a study file, checked for unknown sections, unknown keys and types."""
+    data = load_toml(text, source, SECTIONS)
+    for section, schema in SCHEMA.items():
+        check_table(source, section, data.get(section, {}), schema)
     options = data.get("algorithm_options", {})
     if not isinstance(options, dict):
         raise UserError(f"{source}: [algorithm_options] must hold one table per algorithm")

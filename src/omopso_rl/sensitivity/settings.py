@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import json
 import math
-import sys
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
@@ -32,13 +31,9 @@ from ..heldout import DEFAULT_EPISODES as DEFAULT_HELD_OUT_EPISODES
 from ..runner import RunSpec
 from ..seeding import derive_seed
 from ..study import SCHEMA as STUDY_SCHEMA
+from ..study import check_table, load_toml
 from ..testproblems import TEST_PROBLEMS, is_test_problem
 from ..testproblems import n_objectives as test_problem_objectives
-
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover - Python 3.10
-    import tomli as tomllib
 
 METHODS = ("morris", "sobol")
 ELEMENTS = {"start": 0, "low": 0, "end": 1, "high": 1}
@@ -255,37 +250,16 @@ def generations_for(evaluations: int, pop_size: int) -> int:
 # Reading the file
 
 
-def _check_type(where: str, value, kinds: tuple[type, ...], what: str) -> None:
-    if isinstance(value, bool) or not isinstance(value, kinds):
-        raise UserError(f"{where} must be {what}, got {value!r}")
-
-
-def _check_table(source: str, section: str, table, schema: dict) -> None:
-    if not isinstance(table, dict):
-        raise UserError(f"{source}: [{section}] must be a table")
-    for key, value in table.items():
-        if key not in schema:
-            raise UserError(f"{source}: unknown key {section}.{key} (known: {', '.join(schema)})")
-        kinds, what = schema[key]
-        _check_type(f"{source}: {section}.{key}", value, kinds, what)
-
-
 def parse(text: str, source: str = "sensitivity file") -> dict:
     """The tables of a sensitivity file, checked for unknown sections and keys and for types."""
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as error:
-        raise UserError(f"{source} is not valid TOML: {error}") from None
-    for section in data:
-        if section not in SECTIONS:
-            raise UserError(f"{source}: unknown section [{section}] (known: {', '.join(SECTIONS)})")
+    data = load_toml(text, source, SECTIONS)
     for section, schema in SCHEMA.items():
-        _check_table(source, section, data.get(section, {}), schema)
+        check_table(source, section, data.get(section, {}), schema)
     problems = data.get("problems", {})
     if not isinstance(problems, dict):
         raise UserError(f"{source}: [problems] must hold one table of run settings per problem")
     for problem, table in problems.items():
-        _check_table(source, f"problems.{problem}", table, SCHEMA["run"])
+        check_table(source, f"problems.{problem}", table, SCHEMA["run"])
     options = data.get("algorithm_options", {})
     if not isinstance(options, dict):
         raise UserError(f"{source}: [algorithm_options] must hold one table per algorithm")
