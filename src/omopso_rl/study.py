@@ -199,12 +199,8 @@ def load_toml(text: str, source: str, sections) -> dict:
     return data
 
 
-def parse_study(text: str, source: str = "study file") -> dict:
-    """The tables of a study file, checked for unknown sections, unknown keys and types."""
-    data = load_toml(text, source, SECTIONS)
-    for section, schema in SCHEMA.items():
-        check_table(source, section, data.get(section, {}), schema)
-    options = data.get("algorithm_options", {})
+def check_algorithm_options(source: str, options) -> None:
+    """``[algorithm_options.NAME]``: one table per registered algorithm."""
     if not isinstance(options, dict):
         raise UserError(f"{source}: [algorithm_options] must hold one table per algorithm")
     for name, table in options.items():
@@ -212,6 +208,14 @@ def parse_study(text: str, source: str = "study file") -> dict:
             raise UserError(f"{source}: unknown algorithm in [algorithm_options.{name}]")
         if not isinstance(table, dict):
             raise UserError(f"{source}: [algorithm_options.{name}] must be a table")
+
+
+def parse_study(text: str, source: str = "study file") -> dict:
+    """The tables of a study file, checked for unknown sections, unknown keys and types."""
+    data = load_toml(text, source, SECTIONS)
+    for section, schema in SCHEMA.items():
+        check_table(source, section, data.get(section, {}), schema)
+    check_algorithm_options(source, data.get("algorithm_options", {}))
     return data
 
 

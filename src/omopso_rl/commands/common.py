@@ -4,6 +4,13 @@ from __future__ import annotations
 
 import argparse
 import math
+import signal
+import sys
+from collections.abc import Callable
+from pathlib import Path
+from typing import TypeVar
+
+T = TypeVar("T")
 
 
 def folder_path(text: str) -> str:
@@ -140,3 +147,31 @@ def add_engine_options(parser: argparse.ArgumentParser, max_steps_default=None) 
         default=max_steps_default,
         help="cap every episode at N steps (default: the environment's time limit)",
     )
+
+
+def _raise_interrupt(signum, frame) -> None:
+    raise KeyboardInterrupt
+
+
+def stop_on_sigterm(work: Callable[[], T]) -> T:
+    """``work()`` with SIGTERM stopping it as Ctrl-C does: workers are terminated, finished runs
+    stay."""
+    previous = signal.signal(signal.SIGTERM, _raise_interrupt)
+    try:
+        return work()
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def report_failures(failures: list, details: Path) -> int:
+    """Each failed job in one line on stderr and how to retry them; the exit status (1 if any)."""
+    if not failures:
+        return 0
+    for job, failure in failures:
+        print(f"failed: {job.label}: {failure.error}", file=sys.stderr)
+    print(
+        f"{len(failures)} job(s) failed (details in {details}); "
+        "run the same command again to retry them",
+        file=sys.stderr,
+    )
+    return 1

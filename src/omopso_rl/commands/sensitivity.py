@@ -3,10 +3,9 @@
 from __future__ import annotations
 
 import argparse
-import signal
 import sys
 
-from .common import positive_int
+from .common import positive_int, report_failures, stop_on_sigterm
 
 
 def add_parser(subparsers) -> None:
@@ -33,10 +32,6 @@ def add_parser(subparsers) -> None:
     parser.set_defaults(handler=run)
 
 
-def _raise_interrupt(signum, frame) -> None:
-    raise KeyboardInterrupt
-
-
 def run(args: argparse.Namespace) -> int:
     from pathlib import Path
 
@@ -49,12 +44,9 @@ def run(args: argparse.Namespace) -> int:
     overrides = {"workers": args.workers, "executor": args.executor, "address": args.address}
     sensitivity = load(args.sensitivity_file, overrides)
     out = Path(args.out)
-    # SIGTERM stops the analysis as Ctrl-C does: workers are terminated, finished runs stay.
-    previous = signal.signal(signal.SIGTERM, _raise_interrupt)
-    try:
-        result = run_sensitivity(sensitivity, out, source=args.sensitivity_file, quiet=args.quiet)
-    finally:
-        signal.signal(signal.SIGTERM, previous)
+    result = stop_on_sigterm(
+        lambda: run_sensitivity(sensitivity, out, source=args.sensitivity_file, quiet=args.quiet)
+    )
     done = result.already_done + len(result.completed)
     print(
         f"sensitivity {out}: {done} of {result.total} runs done ({len(result.completed)} now), "
@@ -64,13 +56,4 @@ def run(args: argparse.Namespace) -> int:
         for note in result.summary["notes"]:
             print(f"not analysed: {note}", file=sys.stderr)
         print(f"indices: {out / 'sensitivity.csv'}; page: {out / 'index.html'}")
-    if result.failures:
-        for job, failure in result.failures:
-            print(f"failed: {job.label}: {failure.error}", file=sys.stderr)
-        print(
-            f"{len(result.failures)} job(s) failed (details in {out / FAILURES_FILE}); "
-            "run the same command again to retry them",
-            file=sys.stderr,
-        )
-        return 1
-    return 0
+    return report_failures(result.failures, out / FAILURES_FILE)

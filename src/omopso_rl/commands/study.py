@@ -3,10 +3,8 @@
 from __future__ import annotations
 
 import argparse
-import signal
-import sys
 
-from .common import non_negative_int, positive_int
+from .common import non_negative_int, positive_int, report_failures, stop_on_sigterm
 
 
 def _names(text: str) -> list[str]:
@@ -90,10 +88,6 @@ def add_parser(subparsers) -> None:
     parser.set_defaults(handler=run)
 
 
-def _raise_interrupt(signum, frame) -> None:
-    raise KeyboardInterrupt
-
-
 def run(args: argparse.Namespace) -> int:
     from pathlib import Path
 
@@ -117,12 +111,9 @@ def run(args: argparse.Namespace) -> int:
     }
     study = load_study(args.study_file, overrides)
     out = Path(args.out)
-    # SIGTERM stops the study as Ctrl-C does: workers are terminated, finished runs stay.
-    previous = signal.signal(signal.SIGTERM, _raise_interrupt)
-    try:
-        result = run_study(study, out, source=args.study_file, quiet=args.quiet)
-    finally:
-        signal.signal(signal.SIGTERM, previous)
+    result = stop_on_sigterm(
+        lambda: run_study(study, out, source=args.study_file, quiet=args.quiet)
+    )
     if not result.completed and not result.failures:
         print(f"study {out} is complete: {result.total} runs, nothing to do")
     else:
@@ -133,13 +124,4 @@ def run(args: argparse.Namespace) -> int:
     if result.budgets:
         print(budget_table(result.budgets))
         print(f"budgets of every run: {out / BUDGETS_FILE}")
-    if result.failures:
-        for job, failure in result.failures:
-            print(f"failed: {job.label}: {failure.error}", file=sys.stderr)
-        print(
-            f"{len(result.failures)} job(s) failed (details in {out / FAILURES_FILE}); "
-            "run the same command again to retry them",
-            file=sys.stderr,
-        )
-        return 1
-    return 0
+    return report_failures(result.failures, out / FAILURES_FILE)

@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..algorithms.registry import ALGORITHMS, check_algorithm, kind, make_algorithm
+from ..algorithms.registry import check_algorithm, kind, make_algorithm
 from ..envs import check_env_id, describe
 from ..errors import UserError
 from ..evaluation import DEFAULT_ENGINE, ENGINES
@@ -31,7 +31,7 @@ from ..heldout import DEFAULT_EPISODES as DEFAULT_HELD_OUT_EPISODES
 from ..runner import RunSpec
 from ..seeding import derive_seed
 from ..study import SCHEMA as STUDY_SCHEMA
-from ..study import check_table, load_toml
+from ..study import check_algorithm_options, check_table, load_toml
 from ..testproblems import TEST_PROBLEMS, is_test_problem
 from ..testproblems import n_objectives as test_problem_objectives
 
@@ -260,14 +260,7 @@ def parse(text: str, source: str = "sensitivity file") -> dict:
         raise UserError(f"{source}: [problems] must hold one table of run settings per problem")
     for problem, table in problems.items():
         check_table(source, f"problems.{problem}", table, SCHEMA["run"])
-    options = data.get("algorithm_options", {})
-    if not isinstance(options, dict):
-        raise UserError(f"{source}: [algorithm_options] must hold one table per algorithm")
-    for name, table in options.items():
-        if name not in ALGORITHMS:
-            raise UserError(f"{source}: unknown algorithm in [algorithm_options.{name}]")
-        if not isinstance(table, dict):
-            raise UserError(f"{source}: [algorithm_options.{name}] must be a table")
+    check_algorithm_options(source, data.get("algorithm_options", {}))
     if not isinstance(data.get("parameters", {}), dict):
         raise UserError(f"{source}: [parameters] must be a table of ranges")
     return data
