@@ -199,6 +199,20 @@ def load_toml(text: str, source: str, sections) -> dict:
     return data
 
 
+def check_execution(source: str, execution: dict) -> tuple[str, int | None]:
+    """``[execution]``: a known executor, an address only for Ray, at least one worker; the
+    executor and the workers (None: all cores)."""
+    executor = execution.get("executor", "local")
+    if executor not in EXECUTORS:
+        raise UserError(f"{source}: unknown executor {executor!r}; choose one of local, ray")
+    if executor == "local" and execution.get("address") is not None:
+        raise UserError(f'{source}: an address is for the ray executor; set executor = "ray"')
+    workers = execution.get("workers")
+    if workers is not None and workers < 1:
+        raise UserError(f"{source}: execution.workers must be at least 1, got {workers}")
+    return executor, workers
+
+
 def check_algorithm_options(source: str, options) -> None:
     """``[algorithm_options.NAME]``: one table per registered algorithm."""
     if not isinstance(options, dict):
@@ -274,14 +288,7 @@ def build_study(data: dict, source: str = "study file", overrides: dict | None =
     engine = run.get("engine")
     if engine is not None and engine not in ENGINES:
         raise UserError(f"{source}: unknown engine {engine!r}; choose one of {', '.join(ENGINES)}")
-    executor = execution.get("executor", "local")
-    if executor not in EXECUTORS:
-        raise UserError(f"{source}: unknown executor {executor!r}; choose one of local, ray")
-    if executor == "local" and execution.get("address") is not None:
-        raise UserError(f'{source}: an address is for the ray executor; set executor = "ray"')
-    workers = execution.get("workers")
-    if workers is not None and workers < 1:
-        raise UserError(f"{source}: execution.workers must be at least 1, got {workers}")
+    executor, workers = check_execution(source, execution)
     options = data.get("algorithm_options", {})
     study = Study(
         name=head.get("name", Path(source).stem),

@@ -26,12 +26,11 @@ from ..algorithms.registry import check_algorithm, kind, make_algorithm
 from ..envs import check_env_id, describe
 from ..errors import UserError
 from ..evaluation import DEFAULT_ENGINE, ENGINES
-from ..executors import EXECUTORS
 from ..heldout import DEFAULT_EPISODES as DEFAULT_HELD_OUT_EPISODES
 from ..runner import RunSpec
 from ..seeding import derive_seed
 from ..study import SCHEMA as STUDY_SCHEMA
-from ..study import check_algorithm_options, check_table, load_toml
+from ..study import check_algorithm_options, check_execution, check_table, load_toml
 from ..testproblems import TEST_PROBLEMS, is_test_problem
 from ..testproblems import n_objectives as test_problem_objectives
 
@@ -453,14 +452,7 @@ def build(
         raise UserError(f"{source}: sensitivity.levels must be an even number >= 2, got {levels}")
     if samples < 2 or samples & (samples - 1):
         raise UserError(f"{source}: sensitivity.samples must be a power of two >= 2, got {samples}")
-    executor = execution.get("executor", "local")
-    if executor not in EXECUTORS:
-        raise UserError(f"{source}: unknown executor {executor!r}; choose one of local, ray")
-    if executor == "local" and execution.get("address") is not None:
-        raise UserError(f'{source}: an address is for the ray executor; set executor = "ray"')
-    workers = execution.get("workers")
-    if workers is not None and workers < 1:
-        raise UserError(f"{source}: execution.workers must be at least 1, got {workers}")
+    executor, workers = check_execution(source, execution)
 
     base = dict(data.get("run", {}))
     runs = {}
