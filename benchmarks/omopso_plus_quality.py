@@ -160,7 +160,14 @@ def main() -> int:
     if failures:
         print("OMOPSO-RL+ misses its targets: " + "; ".join(failures))
         return 1
-    print("OMOPSO-RL+ meets its targets (ZDT4 >= 0.85; >= 99 % of classic on ZDT1-3, ZDT6, DTLZ2)")
+    checked = [n for n in ("zdt4", "zdt1", "zdt2", "zdt3", "zdt6", "dtlz2") if n in args.problems]
+    if not checked:
+        print("no target problem was run (ZDT1-4, ZDT6, DTLZ2): nothing checked")
+        return 0
+    print(
+        f"OMOPSO-RL+ meets its targets on {', '.join(checked)} "
+        "(ZDT4 >= 0.85; >= 99 % of classic on ZDT1-3, ZDT6, DTLZ2)"
+    )
     return 0
 
 
