@@ -23,6 +23,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from serial_executor import SerialExecutor
 
 from omopso_rl import study as study_module
 from omopso_rl.cli import main
@@ -76,27 +77,6 @@ def write_study(folder: Path, text: str = TINY_STUDY, name: str = "tiny.toml") -
     path = folder / name
     path.write_text(textwrap.dedent(text))
     return path
-
-
-class SerialExecutor:
-    """Jobs one after another in this process."""
-
-    workers = 1
-
-    def __init__(self) -> None:
-        self.calls = 0
-
-    def map_unordered(self, function, items, started=None, progress=None, lost=None):
-        from omopso_rl.executors import call_job
-
-        for item in items:
-            self.calls += 1
-            if started is not None:
-                started(item)
-            yield item, call_job(function, item)
-
-    def close(self) -> None:
-        pass
 
 
 @pytest.fixture(scope="module")

@@ -15,10 +15,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 from pymoo.problems import get_problem
+from serial_executor import SerialExecutor
 
 from omopso_rl.cli import main
 from omopso_rl.errors import UserError
-from omopso_rl.executors import LocalExecutor, call_job
+from omopso_rl.executors import LocalExecutor
 from omopso_rl.runfolder import load_run, write_run
 from omopso_rl.runner import RunSpec
 from omopso_rl.runner import run as run_spec
@@ -66,25 +67,6 @@ pop_size = [10, 20]
 inertia.end = [0.0, 0.4]
 c2 = [1.0, 2.0]
 """
-
-
-class SerialExecutor:
-    """Jobs one after another in this process (the reference for the other executors)."""
-
-    workers = 1
-
-    def __init__(self) -> None:
-        self.calls = 0
-
-    def map_unordered(self, function, items, started=None, **_):
-        for item in items:
-            self.calls += 1
-            if started is not None:
-                started(item)
-            yield item, call_job(function, item)
-
-    def close(self) -> None:
-        pass
 
 
 def write(tmp_path: Path, text: str, name: str = "sensitivity.toml") -> Path:

@@ -14,11 +14,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from serial_executor import SerialExecutor
 
 from omopso_rl import study as study_module
 from omopso_rl.cli import main
 from omopso_rl.errors import UserError
-from omopso_rl.executors import JobFailure, LocalExecutor, call_job
+from omopso_rl.executors import JobFailure, LocalExecutor
 from omopso_rl.runfolder import load_run
 from omopso_rl.seeding import derive_seed
 from omopso_rl.study import build_study, load_study, parse_study, run_study
@@ -39,25 +40,6 @@ episodes = 1
 max_episode_steps = 100
 """
 RUN_FILES_COMPARED = ("front.csv", "history_fronts.csv")
-
-
-class SerialExecutor:
-    """Jobs one after another in this process (the reference for every other executor)."""
-
-    workers = 1
-
-    def __init__(self) -> None:
-        self.calls = 0
-
-    def map_unordered(self, function, items, started=None, progress=None, lost=None):
-        for item in items:
-            self.calls += 1
-            if started is not None:
-                started(item)
-            yield item, call_job(function, item)
-
-    def close(self) -> None:
-        pass
 
 
 class NoExecutor(SerialExecutor):
