@@ -67,11 +67,15 @@ def float_pair(text: str) -> tuple[float, float]:
     return low, high
 
 
-def unit_float(text: str) -> float:
+def _float(text: str) -> float:
     try:
-        value = float(text)
+        return float(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+
+
+def unit_float(text: str) -> float:
+    value = _float(text)
     if not 0.0 <= value <= 1.0:
         raise argparse.ArgumentTypeError(f"must lie in [0, 1], got {text!r}")
     return value
@@ -79,10 +83,7 @@ def unit_float(text: str) -> float:
 
 def open_unit_float(text: str) -> float:
     """A number strictly between 0 and 1 (e.g. a significance level)."""
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    value = _float(text)
     if not 0.0 < value < 1.0:
         raise argparse.ArgumentTypeError(f"must lie in (0, 1), got {text!r}")
     return value
@@ -90,10 +91,7 @@ def open_unit_float(text: str) -> float:
 
 def positive_float(text: str) -> float:
     """A finite number above 0 (e.g. a frame rate)."""
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    value = _float(text)
     if not (math.isfinite(value) and value > 0):
         raise argparse.ArgumentTypeError(f"must be a positive number, got {text!r}")
     return value
