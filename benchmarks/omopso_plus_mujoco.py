@@ -1,4 +1,4 @@
-"""OMOPSO-RL+'s ablation on MuJoCo environments, at the bench study's budgets.
+"""OMOPSO-RL+'s ablation and tuning screen on MuJoCo environments, at the bench study's budgets.
 
 Each configuration of OMOPSO runs on each environment for several seeds (seeds 1000 and up, not
 the bench study's) with the budgets of ``studies/bench.toml`` (swarm 20, 20 generations after the
@@ -6,12 +6,17 @@ initial swarm, 3 episodes of at most 200 steps); every final set is re-evaluated
 episodes, and its HV is taken on those returns, normalised with the bounds of every final set of
 that environment (reference point 1.1, as the report does). The configurations: the paper's
 variant, the paper's with each addition of OMOPSO-RL+ alone, OMOPSO-RL+ and OMOPSO-RL+ without
-each addition it keeps::
+each addition it keeps. ``--set tuning`` is the screen that chose OMOPSO-RL+'s velocity rule
+(docs/algorithm.md): the paper's variant, the first preset (SMPSO's coefficient range held all
+run), that preset with the paper's mutation probability or with re-evaluation, and OMOPSO-RL+
+(the range falling to the paper's coefficients)::
 
     python benchmarks/omopso_plus_mujoco.py --out results/ablation [--seeds 5] [--jobs 2]
-        [--envs mo-hopper-v5 mo-walker2d-v5 mo-halfcheetah-v5 mo-swimmer-v5]
+        [--envs mo-hopper-v5 mo-walker2d-v5 mo-halfcheetah-v5 mo-swimmer-v5] [--set tuning]
 
-Runs are cached under ``--out`` (one file per run), so a stopped benchmark resumes. The table
+Runs are cached under ``--out`` (one file per run, named by configuration label, seed and a
+hash of the options, so a changed configuration is never read from an old file), so a stopped
+benchmark resumes. The table
 gives the mean HV per environment, with ``+`` / ``-`` where a configuration is significantly
 better / worse than the paper's variant (two-sided Wilcoxon rank-sum, α = 0.05), and each
 configuration's mean rank over the environments.
@@ -20,6 +25,7 @@ configuration's mean rank over the environments.
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
 import os
 from concurrent.futures import ProcessPoolExecutor
@@ -37,8 +43,23 @@ ENVIRONMENTS = ("mo-hopper-v5", "mo-walker2d-v5", "mo-halfcheetah-v5", "mo-swimm
 PAPER = OMOPSOParameters()
 
 
+# The first OMOPSO-RL+ preset: SMPSO's coefficient range (1.5, 2.5) held for the whole run.
+FIRST_PRESET = {"variant": "plus", "acceleration_end": (1.5, 2.5)}
+
+
+def tuning_configurations() -> dict[str, dict]:
+    """label -> OMOPSO options of the screen behind OMOPSO-RL+'s velocity rule."""
+    return {
+        "paper": {"variant": "paper"},
+        "first": FIRST_PRESET,
+        "first+pm0.1": {**FIRST_PRESET, "mutation_probability": 0.1, "distribution_index": 15.0},
+        "first+reevaluation": {**FIRST_PRESET, **PLUS_ADDITIONS["reevaluation"]},
+        "plus": {"variant": "plus"},
+    }
+
+
 def configurations() -> dict[str, dict]:
-    """label -> OMOPSO options."""
+    """label -> OMOPSO options of the ablation."""
     configs: dict[str, dict] = {"paper": {"variant": "paper"}}
     for name, options in PLUS_ADDITIONS.items():
         configs[f"+{name}"] = {"variant": "paper", **options}
@@ -57,9 +78,16 @@ def _option(value):
     return 1e9 if value == float("inf") else value
 
 
+def run_path(out: str, env_id: str, label: str, options: dict, seed: int) -> Path:
+    """The cache file of one run: its label, seed and a hash of its options."""
+    text = json.dumps({k: _option(v) for k, v in options.items()}, sort_keys=True)
+    digest = hashlib.sha256(text.encode()).hexdigest()[:10]
+    return Path(out) / f"{env_id}__{label}__{seed}__{digest}.json"
+
+
 def one_run(job: tuple[str, str, dict, int, str]) -> str:
     env_id, label, options, seed, out = job
-    path = Path(out) / f"{env_id}__{label}__{seed}.json"
+    path = run_path(out, env_id, label, options, seed)
     if path.exists():
         return str(path)
     from omopso_rl.runner import RunSpec, run
@@ -93,8 +121,9 @@ def main() -> int:
     parser.add_argument("--seeds", type=int, default=5)
     parser.add_argument("--configs", nargs="+", help="labels to run (default: all)")
     parser.add_argument("--jobs", type=int, default=os.cpu_count())
+    parser.add_argument("--set", choices=("ablation", "tuning"), default="ablation")
     args = parser.parse_args()
-    configs = configurations()
+    configs = configurations() if args.set == "ablation" else tuning_configurations()
     labels = args.configs or list(configs)
     unknown = sorted(set(labels) - set(configs))
     if unknown:
@@ -114,7 +143,7 @@ def main() -> int:
     for env_id in args.envs:
         fronts = {
             (label, s): np.array(
-                json.loads((Path(args.out) / f"{env_id}__{label}__{s}.json").read_text())[
+                json.loads(run_path(args.out, env_id, label, configs[label], s).read_text())[
                     "held_out_front"
                 ]
             )

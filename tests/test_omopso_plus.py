@@ -27,6 +27,7 @@ from omopso_rl.local_search import SUCCESS_FACTOR, EvolutionStrategyStep, Gaussi
 from omopso_rl.operators import (
     binary_tournament,
     clamp_velocity,
+    coefficient_schedule,
     confine_to_bounds,
     constriction_coefficient,
     inertia_schedule,
@@ -111,6 +112,42 @@ def test_constriction_coefficient():
     phi = 5.0
     assert chi[0] == 1.0 and chi[1] == pytest.approx(2 / (2 - phi - np.sqrt(phi**2 - 4 * phi)))
     assert chi[1] < 0
+
+
+def test_coefficient_schedule_moves_both_bounds_linearly():
+    # SMPSO's range (1.5, 2.5) falling to the paper's constant 1.5 over 11 velocity updates.
+    assert coefficient_schedule((1.5, 2.5), 1.5, 1, 11) == (1.5, 2.5)
+    assert coefficient_schedule((1.5, 2.5), 1.5, 6, 11) == pytest.approx((1.5, 2.0))
+    assert coefficient_schedule((1.5, 2.5), 1.5, 11, 11) == pytest.approx((1.5, 1.5))
+    # Over the first half of the run, then held at the end; constants become ranges.
+    assert coefficient_schedule((1.5, 2.5), 1.5, 6, 11, span=0.5) == pytest.approx((1.5, 1.5))
+    assert coefficient_schedule(1.0, (2.0, 3.0), 3, 5) == pytest.approx((1.5, 2.0))
+    # One update, or an unknown length (inf), stays at the start.
+    assert coefficient_schedule((1.5, 2.5), 1.5, 1, 1) == (1.5, 2.5)
+    assert coefficient_schedule((1.5, 2.5), 1.5, 7, np.inf) == (1.5, 2.5)
+
+
+def test_acceleration_end_makes_the_last_update_the_papers():
+    # With the schedule ending at c1 = c2 = 1.5, the last velocity update draws exactly 1.5 for
+    # every particle (chi = 1, no reversal), the first draws from SMPSO's range.
+    drawn = []
+
+    class Recording(OMOPSO):
+        def _coefficient(self, value, n, update, planned):
+            c = super()._coefficient(value, n, update, planned)
+            drawn.append((update, np.atleast_1d(c).copy()))
+            return c
+
+    algorithm = Recording(pop_size=10, variant="plus", acceleration_end=1.5)
+    minimize(get_problem("zdt1"), algorithm, ("n_gen", 6), seed=3)
+    first = np.concatenate([c for u, c in drawn if u == 1])
+    last = np.concatenate([c for u, c in drawn if u == 5])
+    assert first.min() >= 1.5 and first.max() > 2.0
+    assert np.array_equal(last, np.full_like(last, 1.5))
+    with pytest.raises(UserError, match="acceleration_span"):
+        OMOPSO(variant="plus", acceleration_end=1.5, acceleration_span=0.0)
+    with pytest.raises(UserError, match="acceleration_end"):
+        OMOPSO(variant="plus", acceleration_end=(2.0, 1.0))
 
 
 def test_clamp_velocity_to_half_the_range():

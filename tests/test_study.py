@@ -150,6 +150,19 @@ def test_paper_and_quick_studies_load():
     assert len(quick.jobs()) < len(paper.jobs())
 
 
+def test_confirmation_study_repeats_the_bench_budgets_on_fresh_seeds():
+    # studies/confirm.toml re-tests the two OMOPSO variants of studies/bench.toml: the same
+    # run settings and environments, more trials, and no job seed shared with the bench study.
+    root = Path(__file__).resolve().parents[1] / "studies"
+    bench, confirm = load_study(root / "bench.toml"), load_study(root / "confirm.toml")
+    same = ("environments", "pop_size", "generations", "episodes", "max_episode_steps", "hidden")
+    assert all(getattr(bench, key) == getattr(confirm, key) for key in same)
+    assert bench.held_out_episodes == confirm.held_out_episodes
+    assert set(confirm.algorithms) == {"omopso", "omopso-plus"} <= set(bench.algorithms)
+    assert confirm.trials > bench.trials
+    assert not {j.seed for j in bench.jobs()} & {j.seed for j in confirm.jobs()}
+
+
 def test_jobs_and_their_seeds(tmp_path):
     study = load_study(
         write_study(tmp_path), {"environments": ["mo-swimmer-v5", "deep-sea-treasure-v0"]}

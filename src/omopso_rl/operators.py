@@ -201,6 +201,26 @@ def constriction_coefficient(c1, c2) -> np.ndarray:
     return np.where(phi > 4.0, 2.0 / (2.0 - phi - root), 1.0)
 
 
+def coefficient_schedule(
+    start, end, generation: float, n_generations: float, span: float = 1.0
+) -> tuple[float, float]:
+    """The ``(low, high)`` of an acceleration coefficient moving linearly from ``start`` to
+    ``end`` (each a constant or a ``(low, high)`` range) over the first ``span`` of the run.
+
+    ``generation`` counts velocity updates from 1 to ``n_generations``, as in
+    :func:`inertia_schedule` (a run of one update stays at ``start``); a time-varying
+    coefficient in the manner of Ratnaweera et al. (2004), here between two ranges.
+    """
+    start_low, start_high = (start, start) if np.isscalar(start) else start
+    end_low, end_high = (end, end) if np.isscalar(end) else end
+    fraction = 0.0
+    if n_generations > 1:
+        fraction = min(max((generation - 1) / ((n_generations - 1) * span), 0.0), 1.0)
+    low = start_low + (end_low - start_low) * fraction
+    high = start_high + (end_high - start_high) * fraction
+    return float(low), float(high)
+
+
 def clamp_velocity(V: np.ndarray, xl, xu, fraction: float = 0.5) -> np.ndarray:
     """Velocities limited to ``±fraction × (xu − xl)`` per variable (SMPSO: half the range)."""
     V = np.asarray(V, dtype=float)

@@ -46,6 +46,7 @@ from ..operators import (
     BOUNDARY_RULES,
     binary_tournament,
     clamp_velocity,
+    coefficient_schedule,
     confine_to_bounds,
     constriction_coefficient,
     inertia_schedule,
@@ -82,8 +83,15 @@ Coefficient = float | tuple[float, float]
 # OMOPSO-RL+'s additions to the paper's variant, each a set of parameters that can be switched
 # on alone (the ablation of docs/algorithm.md measures each one).
 PLUS_ADDITIONS: dict[str, dict[str, Any]] = {
-    # SMPSO's velocity rules: coefficients in [1.5, 2.5], constriction, |v| <= half the range.
-    "velocity": {"c1": (1.5, 2.5), "c2": (1.5, 2.5), "constriction": True, "velocity_limit": 0.5},
+    # SMPSO's velocity rules (coefficients in [1.5, 2.5], constriction, |v| <= half the range),
+    # the coefficients' range falling to the paper's c1 = c2 = 1.5 over the run.
+    "velocity": {
+        "c1": (1.5, 2.5),
+        "c2": (1.5, 2.5),
+        "constriction": True,
+        "velocity_limit": 0.5,
+        "acceleration_end": 1.5,
+    },
     # SMPSO's mutation: probability 1/n_var, index 20, on a sixth of the swarm.
     "mutation": {"mutation_probability": None, "distribution_index": 20.0, "mutated_share": 1 / 6},
     # Truncation and leader tournament by the special crowding distance (weights and returns).
@@ -123,6 +131,8 @@ class OMOPSOParameters:
     ``inertia``: with ``inertia_rule="schedule"`` the ``(start, end)`` of a linear fall over the
     run; with ``"uniform"`` the ``(low, high)`` of a uniform draw per particle and generation.
     ``c1``, ``c2``: a constant, or ``(low, high)`` drawn uniformly per particle and generation.
+    ``acceleration_end``: ``None`` keeps them; else both move linearly from their value to this
+    one (a constant or a range) over the first ``acceleration_span`` of the run.
     ``mutation``: ``"polynomial"`` (on ``mutated_share`` of the swarm) or ``"thirds"``
     (jMetal's non-uniform / uniform / none); ``mutation_probability``: per variable, ``None`` =
     ``1 / n_var``.
@@ -150,6 +160,8 @@ class OMOPSOParameters:
     inertia_rule: str = "schedule"
     c1: Coefficient = 1.5
     c2: Coefficient = 1.5
+    acceleration_end: Coefficient | None = None
+    acceleration_span: float = 1.0
     random_per_dimension: bool = False
     mutation: str = "polynomial"
     mutation_probability: float | None = 0.1
@@ -212,6 +224,15 @@ class OMOPSOParameters:
             low, high = (value, value) if np.isscalar(value) else tuple(value)
             if not 0 <= low <= high:
                 raise UserError(f"{name} must be >= 0 or a pair 0 <= low <= high, got {value!r}")
+        if self.acceleration_end is not None:
+            end = self.acceleration_end
+            low, high = (end, end) if np.isscalar(end) else tuple(end)
+            if not 0 <= low <= high:
+                raise UserError(
+                    f"acceleration_end must be >= 0 or a pair 0 <= low <= high, got {end!r}"
+                )
+        if not 0 < self.acceleration_span <= 1:
+            raise UserError(f"acceleration_span must lie in (0, 1], got {self.acceleration_span}")
         _choice("mutation", self.mutation, MUTATIONS)
         p = self.mutation_probability
         if p is not None and not 0 <= p <= 1:
@@ -309,6 +330,8 @@ class OMOPSO(Algorithm):
         inertia_rule: str | None = None,
         c1: Coefficient | None = None,
         c2: Coefficient | None = None,
+        acceleration_end: Coefficient | None = None,
+        acceleration_span: float | None = None,
         random_per_dimension: bool | None = None,
         mutation: str | None = None,
         mutation_probability: float | None = None,
@@ -345,6 +368,8 @@ class OMOPSO(Algorithm):
             inertia_rule=inertia_rule,
             c1=_as_coefficient(c1),
             c2=_as_coefficient(c2),
+            acceleration_end=_as_coefficient(acceleration_end),
+            acceleration_span=acceleration_span,
             random_per_dimension=random_per_dimension,
             mutation=mutation,
             mutation_probability=mutation_probability,
@@ -476,7 +501,8 @@ class OMOPSO(Algorithm):
         update = self.n_iter - 1  # velocity updates so far, this one included
         planned = self._planned_generations()
         inertia = self._inertia(update, planned, n)
-        c1, c2 = self._coefficient(params.c1, n), self._coefficient(params.c2, n)
+        c1 = self._coefficient(params.c1, n, update, planned)
+        c2 = self._coefficient(params.c2, n, update, planned)
         V = update_velocity(
             self.velocity,
             X,
@@ -601,8 +627,15 @@ class OMOPSO(Algorithm):
     def _set_optimum(self) -> None:
         self.opt = self._epsilon_archive
 
-    def _coefficient(self, value: Coefficient, n: int) -> float | np.ndarray:
-        """A constant, or one uniform draw per particle from ``(low, high)``."""
+    def _coefficient(
+        self, value: Coefficient, n: int, update: int, planned: float
+    ) -> float | np.ndarray:
+        """A constant, or one uniform draw per particle from ``(low, high)``; under an
+        ``acceleration_end`` the range of this velocity update."""
+        end = self.parameters.acceleration_end
+        if end is not None:
+            span = self.parameters.acceleration_span
+            value = coefficient_schedule(value, end, update, planned - 1, span)
         if np.isscalar(value):
             return float(value)
         return self.random_state.uniform(*value, size=n)
