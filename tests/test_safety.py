@@ -702,6 +702,45 @@ def test_a_job_that_kills_its_worker_every_time_fails_after_bounded_retries(tmp_
     assert outcomes[1] == 1 and outcomes[2] == 2  # the others finish, whatever ran beside it
 
 
+def _square(item):
+    return item * item
+
+
+def test_a_pool_broken_before_its_futures_say_so_is_restarted_without_a_loss(monkeypatch):
+    # A worker's death marks the pool broken a moment before its futures report it, and a
+    # submit() in that moment raises BrokenProcessPool. No real kill can be timed into that
+    # moment, so a wrapper around the real pool refuses the third submit as such a pool would.
+    from concurrent.futures.process import BrokenProcessPool
+
+    executor = LocalExecutor(2)
+    start = executor._start
+    state = {"submits": 0, "pools": 0}
+
+    class RefusingOnce:
+        def __init__(self, pool):
+            self.pool = pool
+
+        def submit(self, *args, **kwargs):
+            state["submits"] += 1
+            if state["submits"] == 3:
+                raise BrokenProcessPool("a child process terminated abruptly")
+            return self.pool.submit(*args, **kwargs)
+
+    def start_refusing():
+        state["pools"] += 1
+        return RefusingOnce(start())
+
+    monkeypatch.setattr(executor, "_start", start_refusing)
+    lost = []
+    try:
+        outcomes = dict(executor.map_unordered(_square, range(6), lost=lambda i, n: lost.append(i)))
+    finally:
+        executor.close()
+    assert outcomes == {i: i * i for i in range(6)}
+    assert state["pools"] == 2  # the refusing pool was replaced
+    assert lost == []  # the refused job never started, and the two running ones finished
+
+
 def test_a_study_survives_a_worker_killed_mid_job(tmp_path, reference):
     source = write_study(tmp_path)
     executor = LocalExecutor(2)

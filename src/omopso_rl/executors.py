@@ -173,18 +173,28 @@ class LocalExecutor:
         alone = False  # a job lost twice runs with no other
         pool = self._pool or self._start()
         while queue or running:
+            # A worker that died since the last wait may have broken the pool before any of its
+            # futures says so: submit() then raises, and the job stays first in the queue.
+            refused = False
             while queue and len(running) < self.workers and not alone:
                 token, item = queue[0]
                 if losses.get(token, 0) >= 2:
                     if running:
                         break
                     alone = True
+                try:
+                    future = pool.submit(call_job, function, item, token)
+                except BrokenProcessPool:
+                    refused = True
+                    break
                 queue.popleft()
-                running[pool.submit(call_job, function, item, token)] = (token, item)
+                running[future] = (token, item)
                 by_token[token] = item
                 if started is not None:
                     started(item)
-            done, _ = wait(running, timeout=POLL_SECONDS, return_when=FIRST_COMPLETED)
+            done = set()
+            if not refused:
+                done, _ = wait(running, timeout=POLL_SECONDS, return_when=FIRST_COMPLETED)
             self._drain(progress, by_token)
             broken: list[tuple[int, Any]] = []
             for future in done:
@@ -197,7 +207,7 @@ class LocalExecutor:
                 by_token.pop(token, None)
                 alone = False
                 yield item, outcome
-            if not broken:
+            if not broken and not refused:
                 continue
             # A dead worker breaks the pool: every job still running in it is lost as well.
             for future, (token, item) in list(running.items()):
