@@ -98,6 +98,14 @@ def non_uniform_mutation(
     return np.clip(np.where(mutate, X + fraction * distance, X), xl, xu)
 
 
+def schedule_fraction(generation: float, n_generations: float, span: float = 1.0) -> float:
+    """How far a linear schedule over the first ``span`` of the run is at ``generation``: 0 at
+    generation 1, 1 from ``span × n_generations``; 0 throughout a run of one generation."""
+    if not n_generations > 1:
+        return 0.0
+    return min(max((generation - 1) / ((n_generations - 1) * span), 0.0), 1.0)
+
+
 def inertia_schedule(
     generation: float, n_generations: float, start: float = 0.5, end: float = 0.1
 ) -> float:
@@ -108,8 +116,7 @@ def inertia_schedule(
     """
     if not n_generations > 1:
         return float(start)
-    fraction = min(max((generation - 1) / (n_generations - 1), 0.0), 1.0)
-    return float(start + (end - start) * fraction)
+    return float(start + (end - start) * schedule_fraction(generation, n_generations))
 
 
 def update_velocity(
@@ -213,9 +220,7 @@ def coefficient_schedule(
     """
     start_low, start_high = (start, start) if np.isscalar(start) else start
     end_low, end_high = (end, end) if np.isscalar(end) else end
-    fraction = 0.0
-    if n_generations > 1:
-        fraction = min(max((generation - 1) / ((n_generations - 1) * span), 0.0), 1.0)
+    fraction = schedule_fraction(generation, n_generations, span)
     low = start_low + (end_low - start_low) * fraction
     high = start_high + (end_high - start_high) * fraction
     return float(low), float(high)

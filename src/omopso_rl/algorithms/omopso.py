@@ -219,18 +219,13 @@ class OMOPSOParameters:
         _choice("inertia_rule", self.inertia_rule, INERTIA_RULES)
         if self.inertia_rule == "uniform" and self.inertia[0] > self.inertia[1]:
             raise UserError(f"a uniform inertia is a range (low, high), got {self.inertia!r}")
-        for name in ("c1", "c2"):
+        for name in ("c1", "c2", "acceleration_end"):
             value = getattr(self, name)
+            if value is None:  # acceleration_end: no schedule
+                continue
             low, high = (value, value) if np.isscalar(value) else tuple(value)
             if not 0 <= low <= high:
                 raise UserError(f"{name} must be >= 0 or a pair 0 <= low <= high, got {value!r}")
-        if self.acceleration_end is not None:
-            end = self.acceleration_end
-            low, high = (end, end) if np.isscalar(end) else tuple(end)
-            if not 0 <= low <= high:
-                raise UserError(
-                    f"acceleration_end must be >= 0 or a pair 0 <= low <= high, got {end!r}"
-                )
         if not 0 < self.acceleration_span <= 1:
             raise UserError(f"acceleration_span must lie in (0, 1], got {self.acceleration_span}")
         _choice("mutation", self.mutation, MUTATIONS)
