@@ -163,6 +163,22 @@ def test_confirmation_study_repeats_the_bench_budgets_on_fresh_seeds():
     assert not {j.seed for j in bench.jobs()} & {j.seed for j in confirm.jobs()}
 
 
+def test_longer_study_doubles_only_the_generations_on_seeds_of_its_own():
+    # studies/longer.toml asks whether the two OMOPSO variants' ordering changes with the
+    # budget: the bench study's settings but for twice the generations, and no job seed shared
+    # with the bench or the confirmation study.
+    root = Path(__file__).resolve().parents[1] / "studies"
+    bench, confirm, longer = (
+        load_study(root / f"{n}.toml") for n in ("bench", "confirm", "longer")
+    )
+    same = ("environments", "pop_size", "episodes", "max_episode_steps", "hidden")
+    assert all(getattr(bench, key) == getattr(longer, key) for key in same)
+    assert longer.generations == 2 * bench.generations
+    assert set(longer.algorithms) == set(confirm.algorithms)
+    seeds = {j.seed for j in longer.jobs()}
+    assert not seeds & ({j.seed for j in bench.jobs()} | {j.seed for j in confirm.jobs()})
+
+
 def test_jobs_and_their_seeds(tmp_path):
     study = load_study(
         write_study(tmp_path), {"environments": ["mo-swimmer-v5", "deep-sea-treasure-v0"]}
