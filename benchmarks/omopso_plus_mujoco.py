@@ -13,6 +13,10 @@ run), that preset with the paper's mutation probability or with re-evaluation, a
 
     python benchmarks/omopso_plus_mujoco.py --out results/ablation [--seeds 5] [--jobs 2]
         [--envs mo-hopper-v5 mo-walker2d-v5 mo-halfcheetah-v5 mo-swimmer-v5] [--set tuning]
+        [--generations 40]
+
+``--generations`` changes only the number of generations (the other budgets stay the bench
+study's), to see how the configurations' order changes with the length of the run.
 
 Runs are cached under ``--out`` (one file per run, named by configuration label, seed and a
 hash of the options, so a changed configuration is never read from an old file), so a stopped
@@ -78,16 +82,20 @@ def _option(value):
     return 1e9 if value == float("inf") else value
 
 
-def run_path(out: str, env_id: str, label: str, options: dict, seed: int) -> Path:
-    """The cache file of one run: its label, seed and a hash of its options."""
-    text = json.dumps({k: _option(v) for k, v in options.items()}, sort_keys=True)
+def run_path(out: str, env_id: str, label: str, options: dict, seed: int, generations: int) -> Path:
+    """The cache file of one run: its label, seed and a hash of its options (and of its
+    generations where they are not the bench study's)."""
+    hashed = {k: _option(v) for k, v in options.items()}
+    if generations != BUDGET["generations"]:
+        hashed["generations"] = generations
+    text = json.dumps(hashed, sort_keys=True)
     digest = hashlib.sha256(text.encode()).hexdigest()[:10]
     return Path(out) / f"{env_id}__{label}__{seed}__{digest}.json"
 
 
-def one_run(job: tuple[str, str, dict, int, str]) -> str:
-    env_id, label, options, seed, out = job
-    path = run_path(out, env_id, label, options, seed)
+def one_run(job: tuple[str, str, dict, int, str, int]) -> str:
+    env_id, label, options, seed, out, generations = job
+    path = run_path(out, env_id, label, options, seed, generations)
     if path.exists():
         return str(path)
     from omopso_rl.runner import RunSpec, run
@@ -99,7 +107,7 @@ def one_run(job: tuple[str, str, dict, int, str]) -> str:
         workers=1,
         held_out_episodes=HELD_OUT_EPISODES,
         algorithm_options={k: _option(v) for k, v in options.items()},
-        **BUDGET,
+        **{**BUDGET, "generations": generations},
     )
     record = run(spec)
     held = np.asarray(record.held_out, dtype=float)
@@ -122,6 +130,12 @@ def main() -> int:
     parser.add_argument("--configs", nargs="+", help="labels to run (default: all)")
     parser.add_argument("--jobs", type=int, default=os.cpu_count())
     parser.add_argument("--set", choices=("ablation", "tuning"), default="ablation")
+    parser.add_argument(
+        "--generations",
+        type=int,
+        default=BUDGET["generations"],
+        help="generations after the initial swarm (default: the bench study's)",
+    )
     args = parser.parse_args()
     configs = configurations() if args.set == "ablation" else tuning_configurations()
     labels = args.configs or list(configs)
@@ -131,7 +145,7 @@ def main() -> int:
     Path(args.out).mkdir(parents=True, exist_ok=True)
     seeds = range(1000, 1000 + args.seeds)
     jobs = [
-        (e, label, configs[label], s, args.out)
+        (e, label, configs[label], s, args.out, args.generations)
         for s in seeds
         for e in args.envs
         for label in labels
@@ -143,9 +157,11 @@ def main() -> int:
     for env_id in args.envs:
         fronts = {
             (label, s): np.array(
-                json.loads(run_path(args.out, env_id, label, configs[label], s).read_text())[
-                    "held_out_front"
-                ]
+                json.loads(
+                    run_path(
+                        args.out, env_id, label, configs[label], s, args.generations
+                    ).read_text()
+                )["held_out_front"]
             )
             for label in labels
             for s in seeds
