@@ -59,6 +59,8 @@ def tuning_configurations() -> dict[str, dict]:
         "first+pm0.1": {**FIRST_PRESET, "mutation_probability": 0.1, "distribution_index": 15.0},
         "first+reevaluation": {**FIRST_PRESET, **PLUS_ADDITIONS["reevaluation"]},
         "plus": {"variant": "plus"},
+        "plus+init0.1": {"variant": "plus", "initial_scale": (0.1, 0.1)},
+        "plus+init-spread": {"variant": "plus", "initial_scale": (0.01, 1.0)},
     }
 
 

@@ -349,6 +349,30 @@ def test_registry_builds_plus():
         make_algorithm("omopso-plus", 20, 2, {"variant": "paper"})
 
 
+def test_initial_scale_shrinks_the_initial_positions_around_the_centre():
+    # Bounds [0, 4]^3, centre 2. Scale s keeps row i within 2 +- s * 2, and the scales of the
+    # generation are spread geometrically from the smallest to the largest, once each.
+    problem = Problem(n_var=3, n_obj=2, xl=0.0, xu=4.0)
+    algorithm = OMOPSO(pop_size=5, variant="plus", initial_scale=(0.01, 1.0))
+    algorithm.setup(problem, seed=11)
+    X = algorithm._initialize_infill().get("X")
+    reach = np.abs(X - 2.0).max(axis=1) / 2.0  # the share of the half-range each row spans
+    scales = np.geomspace(0.01, 1.0, 5)
+    # Each row is a uniform draw over the whole box shrunk by one of the scales: it lies
+    # inside its own scale's box, and the rows use every scale once.
+    order = np.argsort(reach)
+    assert np.all(reach[order] <= scales + 1e-12)
+    assert reach[order][-1] > 0.1  # the largest scale's row reaches far from the centre
+    fixed = OMOPSO(pop_size=5, variant="plus", initial_scale=(0.1, 0.1))
+    fixed.setup(problem, seed=11)
+    assert np.abs(fixed._initialize_infill().get("X") - 2.0).max() <= 0.2 + 1e-12
+    # The default draws exactly the paper's uniform positions (the same stream, no rescaling).
+    default = OMOPSO(pop_size=5, variant="plus")
+    default.setup(problem, seed=11)
+    rng = np.random.default_rng(11)
+    assert np.array_equal(default._initialize_infill().get("X"), rng.random((5, 3)) * 4.0)
+
+
 @pytest.mark.parametrize(
     "options, message",
     [
@@ -360,6 +384,9 @@ def test_registry_builds_plus():
         ({"velocity_limit": 0.0}, "velocity_limit"),
         ({"local_search_sigma": 2.0}, "local_search_sigma"),
         ({"mutated_share": 1.5}, "mutated_share"),
+        ({"initial_scale": (0.0, 1.0)}, "initial_scale"),
+        ({"initial_scale": (0.5, 0.1)}, "initial_scale"),
+        ({"initial_scale": (0.5, 1.5)}, "initial_scale"),
     ],
 )
 def test_bad_plus_options(options, message):

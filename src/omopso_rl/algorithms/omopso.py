@@ -141,6 +141,9 @@ class OMOPSOParameters:
     objective over the archive and the solutions offered to it, recomputed at every update.
     ``archive_capacity`` / ``leaders_capacity``: ``math.inf`` = unbounded; leaders ``None`` =
     ``pop_size``.
+    ``initial_scale``: ``(smallest, largest)`` share of the bounds the initial positions span
+    around the centre of the box, spread geometrically over the initial generation (``(1, 1)``,
+    the default: uniform over the whole box).
 
     OMOPSO-RL+'s additions, each off in the paper's and the classic variant:
     ``crowding``: the measure that truncates the archive and the leaders and decides the leader
@@ -181,6 +184,7 @@ class OMOPSOParameters:
     local_search_share: float = 0.0
     local_search_sigma: float = 0.05
     reevaluation_share: float = 0.0
+    initial_scale: tuple[float, float] = (1.0, 1.0)
 
     @classmethod
     def for_variant(cls, variant: str = "paper", pop_size: int = 20, **overrides: Any):
@@ -265,6 +269,13 @@ class OMOPSOParameters:
             raise UserError(
                 f"local search and re-evaluation leave no particle of a swarm of {self.pop_size}"
             )
+        if (
+            len(self.initial_scale) != 2
+            or not 0 < self.initial_scale[0] <= self.initial_scale[1] <= 1
+        ):
+            raise UserError(
+                f"initial_scale must be a pair 0 < smallest <= largest <= 1, got {self.initial_scale!r}"
+            )
 
 
 def _choice(name: str, value: str, choices: tuple[str, ...]) -> None:
@@ -346,6 +357,7 @@ class OMOPSO(Algorithm):
         local_search_share: float | None = None,
         local_search_sigma: float | None = None,
         reevaluation_share: float | None = None,
+        initial_scale: tuple[float, float] | None = None,
         output=None,
         **kwargs: Any,
     ) -> None:
@@ -384,6 +396,7 @@ class OMOPSO(Algorithm):
             local_search_share=local_search_share,
             local_search_sigma=local_search_sigma,
             reevaluation_share=reevaluation_share,
+            initial_scale=None if initial_scale is None else tuple(float(v) for v in initial_scale),
         )
         self.pop_size = self.parameters.pop_size
         self.velocity: np.ndarray | None = None
@@ -471,9 +484,15 @@ class OMOPSO(Algorithm):
     # --- one generation ----------------------------------------------------------------------
 
     def _initialize_infill(self) -> Population:
-        """The initial swarm (and the generation's other evaluations): uniform within bounds."""
+        """The initial swarm (and the generation's other evaluations): uniform within bounds,
+        or within boxes shrunk around the centre (``initial_scale``)."""
         rng, n = self.random_state, self.pop_size
         X = self.xl + rng.random((n, self.problem.n_var)) * (self.xu - self.xl)
+        smallest, largest = self.parameters.initial_scale
+        if (smallest, largest) != (1.0, 1.0):
+            centre = (self.xl + self.xu) / 2
+            scales = rng.permutation(np.geomspace(smallest, largest, n))
+            X = centre + scales[:, None] * (X - centre)
         return Population.new(X=X)
 
     def _initialize_advance(self, infills: Population | None = None, **kwargs) -> None:
