@@ -16,9 +16,11 @@ from omopso_rl.statistics import (
     critical_difference,
     friedman_from_ranks,
     nemenyi_q,
+    rank_sum,
     rank_sum_test,
     read_table,
     summarise,
+    vargha_delaney_a,
 )
 
 # q_0.05 of the Nemenyi test, Demšar (2006), Table 5(a).
@@ -88,6 +90,28 @@ def test_rank_sum_direction_follows_the_indicator_sense():
     assert rank_sum_test([1.0], [2.0, 3.0], True) is None
 
 
+def test_vargha_delaney_a_hand_computed():
+    # reference [1, 2, 3] against other [2, 4]: of the 6 pairs the reference is larger in one
+    # (3 > 2) and equal in one (2 = 2): A = (1 + 0.5) / 6 for "higher is better".
+    assert vargha_delaney_a([1.0, 2.0, 3.0], [2.0, 4.0], True) == pytest.approx(1.5 / 6)
+    # Lower is better: smaller in 1 < 2, 1 < 4, 2 < 4, 3 < 4, equal once: (4 + 0.5) / 6.
+    assert vargha_delaney_a([1.0, 2.0, 3.0], [2.0, 4.0], False) == pytest.approx(4.5 / 6)
+    assert vargha_delaney_a([5.0, 5.0], [5.0], True) == 0.5
+
+
+def test_rank_sum_reports_p_and_the_effect_size_of_five_against_five():
+    # 5 against 5 with 23 of the 25 pairs won (A = 0.92): exact two-sided p = 8 / 252, the
+    # smallest effect at which 5 trials reach p < 0.05; one pair fewer (A = 0.88) does not.
+    test = rank_sum([4.0, 7.0, 8.0, 9.0, 10.0], [1.0, 2.0, 3.0, 5.0, 6.0], True)
+    assert test["a12"] == pytest.approx(23 / 25)
+    assert test["p_value"] == pytest.approx(8 / 252)
+    assert test["outcome"] == "better"
+    weaker = rank_sum([3.0, 7.0, 8.0, 9.0, 10.0], [1.0, 2.0, 4.0, 5.0, 6.0], True)
+    assert weaker["a12"] == pytest.approx(22 / 25)
+    assert weaker["p_value"] > 0.05 and weaker["outcome"] == "tie"
+    assert rank_sum([1.0], [2.0, 3.0], True) is None
+
+
 def test_best_and_second_marks():
     means = {"a": 1.0, "b": 3.0, "c": 2.0}
     assert best_marks(means, True) == {"a": None, "b": "best", "c": "second"}
@@ -126,6 +150,11 @@ def test_summary_marks_arrows_and_ranks_on_a_constructed_case():
         assert cells["nsga2"]["vs_reference"] == "worse" and cells["nsga2"]["arrow"] == "↓"
         assert cells["moead"]["vs_reference"] == "better" and cells["moead"]["arrow"] == "↑"
         assert cells["omopso"]["vs_reference"] is None and cells["omopso"]["n"] == 5
+        # Fully separated samples: the reference wins every pair against moead, none against
+        # nsga2, and the exact two-sided p is 2 / C(10, 5).
+        assert cells["moead"]["a12"] == 1.0 and cells["nsga2"]["a12"] == 0.0
+        assert cells["moead"]["p_value"] == pytest.approx(2 / math.comb(10, 5))
+        assert cells["omopso"]["a12"] is None and cells["omopso"]["p_value"] is None
         assert summary[indicator]["average_ranks"]["nsga2"] == pytest.approx(1.0)
     # env_c, HV: omopso and moead have the same samples -> tie, marks shared.
     env_c = summary["hv"]["cells"]["env_c"]

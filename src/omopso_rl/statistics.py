@@ -15,6 +15,10 @@ Input is a long-form table, one row per (env, algorithm, trial, indicator) with 
   ``"worse"`` (↓) where it is significantly worse and ``"tie"`` (↔) otherwise; the direction
   follows the U statistic and the indicator's sense (HV higher is better, IGD+/GD+ lower).
   It is None for the reference itself, and where either side has fewer than two trials.
+  Each such cell also holds the test's ``p_value`` and ``a12``, the Vargha-Delaney effect size
+  of the reference over that algorithm: the probability that a reference run is better than
+  one of the other's, ties counted half (0.5 = no effect; at 5 trials against 5 a two-sided
+  p < 0.05 needs A ≥ 0.92 or ≤ 0.08).
 - Ranks: per block (an environment, for one indicator; an environment × indicator pair for the
   pooled "overall" ranking) the algorithms are ranked on their mean values, 1 = best, ties
   averaged. Only complete blocks (every algorithm present) are ranked.
@@ -147,6 +151,39 @@ def rank_analysis(
 # --- cells: rank-sum tests and marks -------------------------------------------------------------
 
 
+def vargha_delaney_a(
+    reference: Sequence[float], other: Sequence[float], higher_is_better: bool
+) -> float:
+    """The probability that a ``reference`` value is better than an ``other`` one (ties half)."""
+    reference = np.asarray(reference, dtype=float)[:, None]
+    other = np.asarray(other, dtype=float)[None, :]
+    better = reference > other if higher_is_better else reference < other
+    return float(np.mean(better + 0.5 * (reference == other)))
+
+
+def rank_sum(
+    reference: Sequence[float],
+    other: Sequence[float],
+    higher_is_better: bool,
+    alpha: float = ALPHA,
+) -> dict | None:
+    """The two-sided rank-sum (Mann-Whitney U) test of ``reference`` against ``other``:
+    ``outcome`` (``"better"``/``"worse"``/``"tie"``, is ``reference`` significantly better?),
+    ``p_value`` and ``a12``; None when either sample has fewer than 2 values."""
+    reference = np.asarray(reference, dtype=float)
+    other = np.asarray(other, dtype=float)
+    if len(reference) < 2 or len(other) < 2:
+        return None
+    result = stats.mannwhitneyu(reference, other, alternative="two-sided", method="auto")
+    a12 = vargha_delaney_a(reference, other, higher_is_better)
+    p_value = float(result.pvalue) if np.isfinite(result.pvalue) else None
+    outcome = "tie"
+    if p_value is not None and p_value < alpha:
+        reference_larger = result.statistic > len(reference) * len(other) / 2.0
+        outcome = "better" if reference_larger == higher_is_better else "worse"
+    return {"outcome": outcome, "p_value": p_value, "a12": a12}
+
+
 def rank_sum_test(
     reference: Sequence[float],
     other: Sequence[float],
@@ -157,15 +194,8 @@ def rank_sum_test(
 
     Two-sided rank-sum (Mann-Whitney U) test; None when either sample has fewer than 2 values.
     """
-    reference = np.asarray(reference, dtype=float)
-    other = np.asarray(other, dtype=float)
-    if len(reference) < 2 or len(other) < 2:
-        return None
-    result = stats.mannwhitneyu(reference, other, alternative="two-sided", method="auto")
-    if not np.isfinite(result.pvalue) or result.pvalue >= alpha:
-        return "tie"
-    reference_larger = result.statistic > len(reference) * len(other) / 2.0
-    return "better" if reference_larger == higher_is_better else "worse"
+    test = rank_sum(reference, other, higher_is_better, alpha)
+    return None if test is None else test["outcome"]
 
 
 def best_marks(means: Mapping[str, float], higher_is_better: bool) -> dict[str, str | None]:
@@ -251,10 +281,17 @@ def summarise(
             marks = best_marks({a: env_cells[a]["mean"] for a in present}, higher)
             reference_sample = samples.get(reference)
             for a in present:
-                outcome = None
+                test = None
                 if reference_sample is not None and a != reference:
-                    outcome = rank_sum_test(reference_sample, samples[a], higher, alpha)
-                env_cells[a].update(vs_reference=outcome, arrow=ARROWS[outcome], mark=marks[a])
+                    test = rank_sum(reference_sample, samples[a], higher, alpha)
+                outcome = None if test is None else test["outcome"]
+                env_cells[a].update(
+                    vs_reference=outcome,
+                    arrow=ARROWS[outcome],
+                    mark=marks[a],
+                    p_value=None if test is None else test["p_value"],
+                    a12=None if test is None else test["a12"],
+                )
             cells[env] = env_cells
             if len(present) == len(algorithms):
                 block_values.append([env_cells[a]["mean"] for a in algorithms])

@@ -185,6 +185,8 @@ TABLE_CSV_COLUMNS = (
     "mark",
     "vs_reference",
     "arrow",
+    "p_value",
+    "a12",
     "returns",
 )
 
@@ -209,6 +211,8 @@ def write_table_csv(summary: dict, path: Path) -> None:
                         cell["mark"] or "",
                         cell["vs_reference"] or "",
                         cell["arrow"],
+                        "" if cell.get("p_value") is None else repr(cell["p_value"]),
+                        "" if cell.get("a12") is None else repr(cell["a12"]),
                         summary.get("returns", ""),
                     ]
                 )
