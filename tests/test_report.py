@@ -225,6 +225,42 @@ def test_every_figure_is_written_and_linked(report):
     assert "↓" in page and "Friedman" in page
 
 
+def test_table_carries_each_tests_p_value_and_effect_size(report):
+    # table.csv's a12 of every non-reference cell equals the share of (reference trial, other
+    # trial) pairs the reference wins (ties half), counted here from final_indicators.csv; the
+    # page shows it and the p-value as the cell's tooltip.
+    with open(report / "final_indicators.csv") as handle:
+        finals = list(csv.DictReader(handle))
+    with open(report / "table.csv") as handle:
+        rows = list(csv.DictReader(handle))
+    summary = json.loads((report / "summary.json").read_text())
+    page = (report / "index.html").read_text()
+    reference = summary["reference_algorithm"]
+    checked = 0
+    for row in rows:
+        if row["algorithm"] == reference:
+            assert row["p_value"] == row["a12"] == ""
+            continue
+
+        def values(algorithm, row=row):
+            return [
+                float(f["value"])
+                for f in finals
+                if (f["env"], f["indicator"], f["algorithm"], f["returns"])
+                == (row["env"], row["indicator"], algorithm, row["returns"])
+            ]
+
+        sign = 1.0 if row["indicator"] == "hv" else -1.0
+        pairs = [sign * (r - o) for r in values(reference) for o in values(row["algorithm"])]
+        expected = (sum(d > 0 for d in pairs) + 0.5 * sum(d == 0 for d in pairs)) / len(pairs)
+        assert float(row["a12"]) == pytest.approx(expected)
+        p_value = float(row["p_value"])
+        assert 0 < p_value <= 1
+        assert f'title="p = {p_value:.3g}, A12 = {expected:.2f}"' in page
+        checked += 1
+    assert checked > 0
+
+
 def test_plot_functions_write_non_empty_files(tmp_path):
     rng = np.random.default_rng(0)
     written = plot_front(rng.random((8, 4)), ["a", "b", "c", "d"], tmp_path / "front")

@@ -218,8 +218,16 @@ def write_table_csv(summary: dict, path: Path) -> None:
                 )
 
 
+def _test_title(cell: dict) -> str:
+    """The rank-sum test behind a cell's arrow, as a tooltip (empty without a test)."""
+    if cell.get("p_value") is None or cell.get("a12") is None:
+        return ""
+    return html.escape(f"p = {cell['p_value']:.3g}, A12 = {cell['a12']:.2f}", quote=True)
+
+
 def table_html(summary: dict) -> str:
-    """Table 1 as an HTML table (marks as CSS classes)."""
+    """Table 1 as an HTML table (marks as CSS classes; each arrow's p-value and Vargha-Delaney
+    A12 as the cell's tooltip)."""
     head = "".join(f"<th>{INDICATOR_LABELS[i]}</th>" for i in summary["indicators"])
     decimals = table_decimals(summary)
     body = []
@@ -231,6 +239,8 @@ def table_html(summary: dict) -> str:
                 entries.append("<td></td>")
                 continue
             css = f' class="{cell["mark"]}"' if cell["mark"] else ""
+            title = _test_title(cell)
+            css += f' title="{title}"' if title else ""
             text = html.escape(
                 f"{cell_text(cell, decimals[(env, indicator)])} {cell['arrow']}".strip()
             )
