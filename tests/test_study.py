@@ -206,7 +206,7 @@ def test_identity_ignores_execution_and_refuses_other_settings(tmp_path):
     study_module.open_folder(load_study(source), out, str(source))
     # workers and executor change no result: the folder accepts them
     study_module.open_folder(load_study(source, {"workers": 7, "executor": "ray"}), out)
-    for overrides, key in (({"generations": 5}, "generations"), ({"trials": 3}, "trials")):
+    for overrides, key in (({"generations": 5}, "generations"), ({"trials": 1}, "trials")):
         with pytest.raises(UserError, match=f"other settings \\({key}: "):
             study_module.open_folder(load_study(source, overrides), out)
     other = write_study(tmp_path, TINY.replace("seed = 11", "seed = 12"), "other.toml")
@@ -303,6 +303,25 @@ def test_ray_gives_the_reference_results(reference, tmp_path):
     )
     assert result.ok
     assert_same_runs(reference, tmp_path / "out")
+
+
+def test_more_trials_extend_a_study_to_the_results_of_a_fresh_one(reference, tmp_path):
+    # A folder started with 1 trial, then given 2: only the missing trial runs, and the folder
+    # ends identical to the study run with 2 trials from scratch (each trial has its own seeds).
+    source = write_study(tmp_path)
+    out = tmp_path / "out"
+    first = run_study(load_study(source, {"trials": 1}), out, executor=SerialExecutor(), quiet=True)
+    assert first.ok and len(first.completed) == 2
+    grown = run_study(load_study(source), out, executor=SerialExecutor(), quiet=True)
+    assert grown.ok and len(grown.completed) == 2  # the two jobs of trial 1, nothing else
+    assert_same_runs(reference, out)
+    stored = json.loads((out / "study.json").read_text())
+    assert stored["identity"]["trials"] == 2 and stored["grown"][0]["trials"] == [1, 2]
+    # Fewer trials, or more trials with another setting, are refused as before.
+    with pytest.raises(UserError, match="other settings \\(trials: 1 here, 2 there"):
+        study_module.open_folder(load_study(source, {"trials": 1}), out)
+    with pytest.raises(UserError, match="other settings"):
+        study_module.open_folder(load_study(source, {"trials": 3, "generations": 5}), out)
 
 
 def _start(source: Path, out: Path) -> subprocess.Popen:

@@ -192,18 +192,40 @@ def stored_identity(out: Path, marker: str) -> dict | None:
 
 
 def open_folder(
-    out: Path, identity: dict, marker: str, kind: str = "study", extra: dict | None = None
+    out: Path,
+    identity: dict,
+    marker: str,
+    kind: str = "study",
+    extra: dict | None = None,
+    growable: frozenset[str] = frozenset(),
 ) -> None:
     """Create ``out`` holding ``identity`` in ``marker``, or check that it holds that identity.
 
     ``extra`` is stored beside the identity, for information (it never decides a match).
+    A setting in ``growable`` (a count, such as a study's trials) may be larger than the stored
+    one: the folder's identity then takes the new value, and what it holds stays valid.
     """
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     theirs = stored_identity(out, marker)
     if theirs is not None:
         found = differences(identity, theirs)
-        if found:
+        grown = [
+            k
+            for k in growable
+            if isinstance(identity.get(k), int)
+            and isinstance(theirs.get(k), int)
+            and identity[k] > theirs[k]
+        ]
+        if found and len(grown) == len(found):
+            stored = json.loads((out / marker).read_text())
+            stored["identity"] = identity
+            stored.setdefault("grown", []).append(
+                {k: [theirs[k], identity[k]] for k in grown}
+                | {"at": time.strftime("%Y-%m-%dT%H:%M:%S%z")}
+            )
+            write_json(out / marker, stored)
+        elif found:
             raise UserError(
                 f"{out} holds a {kind} with other settings ({'; '.join(found)}); "
                 "use another --out, or the settings it was started with"

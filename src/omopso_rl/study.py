@@ -383,7 +383,8 @@ def open_folder(study: Study, out: Path, source: str | None = None) -> Study:
 
     An engine not given explicitly is taken from the folder, so that a change of the default
     engine does not stop a study from resuming; so is the number of held-out episodes, 0 for a
-    folder started before studies had them.
+    folder started before studies had them. More trials than the folder was started with extend
+    it (each trial's jobs have seeds of their own, so the runs it holds stay what they are).
     """
     theirs = jobs.stored_identity(out, STUDY_FILE)
     if theirs is not None and not study.engine_given and theirs.get("engine") in ENGINES:
@@ -402,7 +403,9 @@ def open_folder(study: Study, out: Path, source: str | None = None) -> Study:
             "source": source,
             "source_sha256": hashlib.sha256(text).hexdigest() if text else None,
         }
-    jobs.open_folder(out, identity, STUDY_FILE, kind="study", extra=extra)
+    jobs.open_folder(
+        out, identity, STUDY_FILE, kind="study", extra=extra, growable=frozenset({"trials"})
+    )
     return study
 
 
