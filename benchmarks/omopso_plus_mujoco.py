@@ -9,7 +9,8 @@ variant, the paper's with each addition of OMOPSO-RL+ alone, OMOPSO-RL+ and OMOP
 each addition it keeps. ``--set tuning`` is the screen that chose OMOPSO-RL+'s velocity rule
 (docs/algorithm.md): the paper's variant, the first preset (SMPSO's coefficient range held all
 run), that preset with the paper's mutation probability or with re-evaluation, and OMOPSO-RL+
-(the range falling to the paper's coefficients)::
+(the range falling to the paper's coefficients); it also holds OMOPSO-RL+ with smaller initial
+weights (``plus+init0.1``, ``plus+init-spread``: ``initial_scale``, rejected by that screen)::
 
     python benchmarks/omopso_plus_mujoco.py --out results/ablation [--seeds 5] [--jobs 2]
         [--envs mo-hopper-v5 mo-walker2d-v5 mo-halfcheetah-v5 mo-swimmer-v5] [--set tuning]

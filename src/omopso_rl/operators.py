@@ -114,8 +114,6 @@ def inertia_schedule(
     ``generation`` counts velocity updates from 1 to ``n_generations``; outside that range the
     weight stays at the nearer end, and a run of one generation uses ``start``.
     """
-    if not n_generations > 1:
-        return float(start)
     return float(start + (end - start) * schedule_fraction(generation, n_generations))
 
 

@@ -179,8 +179,7 @@ def rank_sum(
     p_value = float(result.pvalue) if np.isfinite(result.pvalue) else None
     outcome = "tie"
     if p_value is not None and p_value < alpha:
-        reference_larger = result.statistic > len(reference) * len(other) / 2.0
-        outcome = "better" if reference_larger == higher_is_better else "worse"
+        outcome = "better" if a12 > 0.5 else "worse"  # a12 is U / (n m) in the indicator's sense
     return {"outcome": outcome, "p_value": p_value, "a12": a12}
 
 
