@@ -11,14 +11,16 @@ A row holding a NaN or an infinity is a failed evaluation; :func:`sanitize_objec
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+from typing import cast
 
 import numpy as np
 
 EPSILON_RULES = ("box", "additive")
 
 # A crowding measure: (objectives F, positions X) of one front -> one value per row, larger =
-# less crowded. ``None`` wherever one is taken means NSGA-II's crowding distance over F alone.
-CrowdingMeasure = Callable[[np.ndarray, np.ndarray | None], np.ndarray]
+# less crowded. ``None`` wherever one is taken means NSGA-II's crowding distance over F alone
+# (the only case where the positions may be left out).
+CrowdingMeasure = Callable[[np.ndarray, np.ndarray], np.ndarray]
 
 
 def sanitize_objectives(F: np.ndarray) -> np.ndarray:
@@ -31,7 +33,8 @@ def sanitize_objectives(F: np.ndarray) -> np.ndarray:
 def dominates(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Whether ``a`` Pareto-dominates ``b`` (minimisation), broadcast over leading axes."""
     a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
-    return np.all(a <= b, axis=-1) & np.any(a < b, axis=-1)
+    # numpy's stubs type a reduction over an axis as ``np.bool_ | ndarray``
+    return cast(np.ndarray, np.all(a <= b, axis=-1) & np.any(a < b, axis=-1))
 
 
 def dominance_matrix(F: np.ndarray) -> np.ndarray:
@@ -45,7 +48,7 @@ def non_dominated(F: np.ndarray) -> np.ndarray:
     F = np.asarray(F, dtype=float)
     if len(F) == 0:
         return np.zeros(0, dtype=bool)
-    return ~dominance_matrix(F).any(axis=0)
+    return cast(np.ndarray, ~dominance_matrix(F).any(axis=0))  # an axis reduction (see above)
 
 
 def first_occurrences(rows: np.ndarray) -> np.ndarray:
@@ -133,7 +136,10 @@ CROWDING_MEASURES: dict[str, CrowdingMeasure | None] = {
 
 def crowding(F: np.ndarray, X: np.ndarray | None, measure: CrowdingMeasure | None) -> np.ndarray:
     """``measure(F, X)``, or NSGA-II's crowding distance of ``F`` when ``measure`` is None."""
-    return crowding_distance(F) if measure is None else measure(F, X)
+    if measure is None:
+        return crowding_distance(F)
+    assert X is not None, "a crowding measure needs the positions X"
+    return measure(F, X)
 
 
 def truncate_by_crowding(
@@ -256,8 +262,8 @@ def update_epsilon_archive(
             beaten = dominates(f, member_F)
         members = [m for m, out in zip(members, np.atleast_1d(beaten), strict=True) if not out]
         members.append(candidate)
-    members = np.asarray(members, dtype=int)
-    return members[truncate_by_crowding(F[members], capacity, X[members], measure)]
+    rows = np.asarray(members, dtype=int)
+    return rows[truncate_by_crowding(F[rows], capacity, X[rows], measure)]
 
 
 def update_leaders(

@@ -53,6 +53,7 @@ class GaussianStep:
     def absorb(self, children: Population) -> None:
         """Adapt the step sizes from the evaluated children of the last :meth:`propose`."""
         parents, self._parents = self._parents, None
+        assert parents is not None, "absorb follows propose"
         n_obj = len(np.atleast_1d(parents[0].get("F")))
         parent_F = sanitize_objectives(parents.get("F").reshape(len(parents), n_obj))
         child_F = sanitize_objectives(children.get("F").reshape(len(children), n_obj))
@@ -117,6 +118,7 @@ class EvolutionStrategyStep:
         when ``n`` is odd), after starting a new chain if the last one is done."""
         if self.steps_left <= 0 or self.center is None:
             self._start_chain(archive)
+        assert self.center is not None  # set by _start_chain
         F = archive.get("F").reshape(len(archive), -1).astype(float)
         self._scale = self._bounds(F)
         pairs = n // 2
@@ -129,6 +131,8 @@ class EvolutionStrategyStep:
 
     def absorb(self, children: Population) -> None:
         """One gradient step of the chain from the evaluated pairs."""
+        assert self._directions is not None and self._scale is not None, "absorb follows propose"
+        assert self.center is not None and self.weights is not None
         pairs = len(self._directions)
         F = children.get("F").reshape(len(children), -1).astype(float)[: 2 * pairs]
         low, high = self._scale

@@ -7,6 +7,8 @@ Positions ``X`` and velocities ``V`` are arrays of shape ``(n_particles, n_var)`
 
 from __future__ import annotations
 
+from typing import cast
+
 import numpy as np
 
 from .archive import dominates
@@ -207,7 +209,11 @@ def constriction_coefficient(c1, c2) -> np.ndarray:
 
 
 def coefficient_schedule(
-    start, end, generation: float, n_generations: float, span: float = 1.0
+    start: float | tuple[float, float],
+    end: float | tuple[float, float],
+    generation: float,
+    n_generations: float,
+    span: float = 1.0,
 ) -> tuple[float, float]:
     """The ``(low, high)`` of an acceleration coefficient moving linearly from ``start`` to
     ``end`` (each a constant or a ``(low, high)`` range) over the first ``span`` of the run.
@@ -216,8 +222,11 @@ def coefficient_schedule(
     :func:`inertia_schedule` (a run of one update stays at ``start``); a time-varying
     coefficient in the manner of Ratnaweera et al. (2004), here between two ranges.
     """
-    start_low, start_high = (start, start) if np.isscalar(start) else start
-    end_low, end_high = (end, end) if np.isscalar(end) else end
+    # np.isscalar's stub narrows to numpy's scalar types, never to a float: hence the casts
+    start_low, start_high = cast(
+        tuple[float, float], (start, start) if np.isscalar(start) else start
+    )
+    end_low, end_high = cast(tuple[float, float], (end, end) if np.isscalar(end) else end)
     fraction = schedule_fraction(generation, n_generations, span)
     low = start_low + (end_low - start_low) * fraction
     high = start_high + (end_high - start_high) * fraction

@@ -279,7 +279,7 @@ def plot_critical_difference(
     # Cliques: maximal groups of consecutive algorithms within the CD.
     bottom = axis_y - 0.35 - 0.3 * max(half, k - half)
     if critical_difference is not None and np.isfinite(critical_difference) and k > 1:
-        cliques = []
+        cliques: list[tuple[int, int]] = []
         for i in range(k):
             j = i
             while j + 1 < k and ranks[j + 1] - ranks[i] < critical_difference:

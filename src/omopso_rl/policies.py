@@ -27,6 +27,7 @@ alternatives.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from functools import cached_property
 
@@ -35,7 +36,7 @@ import numpy as np
 
 from .errors import UserError
 
-ACTIVATIONS = {
+ACTIVATIONS: dict[str, Callable[[np.ndarray], np.ndarray]] = {
     "tanh": np.tanh,
     "relu": lambda z: np.maximum(z, 0.0),
     "sigmoid": lambda z: 0.5 * (1.0 + np.tanh(0.5 * z)),
@@ -198,7 +199,7 @@ class PolicySpec:
 
     def flatten(self, layers: list[tuple[np.ndarray, np.ndarray]], normaliser=None) -> np.ndarray:
         """The inverse of :meth:`unflatten` (and of :meth:`normaliser`, when given)."""
-        parts = []
+        parts: list[np.ndarray] = []
         if normaliser is not None:
             parts.extend(np.asarray(part, dtype=np.float64) for part in normaliser)
         for w, b in layers:

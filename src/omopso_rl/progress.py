@@ -12,7 +12,10 @@ from __future__ import annotations
 import sys
 import time
 from collections.abc import Callable
-from typing import Any, TextIO
+from typing import TYPE_CHECKING, Any, TextIO
+
+if TYPE_CHECKING:
+    from tqdm import tqdm
 
 
 def _is_terminal(stream: TextIO) -> bool:
@@ -83,8 +86,8 @@ class RunProgress:
         self.rate = GenerationRate(total)
         self.interval = interval
         self.clock = clock
-        self._last = None
-        self.bar = None
+        self._last: float | None = None
+        self.bar: tqdm | None = None  # created on the first generation
 
     def __call__(self, row: dict) -> None:
         self.rate.update(row)

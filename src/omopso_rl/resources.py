@@ -95,7 +95,7 @@ class MemoryEstimate:
             "the engine's buffers": self.engine,
             "the recorded fronts": self.history,
         }
-        return max(parts, key=parts.get)
+        return max(parts, key=lambda name: parts[name])
 
 
 def run_memory(

@@ -198,7 +198,7 @@ def run(spec: RunSpec, progress: Progress | None = None) -> RunRecord:
         seed=derive_seed(spec.seed, "algorithm"),
         verbose=False,
     )
-    history = {name: [] for name in HISTORY_COLUMNS}
+    history: dict[str, list[float]] = {name: [] for name in HISTORY_COLUMNS}
     history_fronts: dict[int, np.ndarray] = {}
     start = time.perf_counter()
     generation = 0

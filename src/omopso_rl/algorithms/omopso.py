@@ -21,7 +21,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 from pymoo.core.algorithm import Algorithm
@@ -295,10 +295,14 @@ class ArchivePopulation(Population):
         return self
 
 
-def _as_coefficient(value) -> Coefficient | None:
+def _as_coefficient(value: float | Sequence[float] | None) -> float | tuple[float, ...] | None:
+    """A float, or a tuple of floats (a pair once ``OMOPSOParameters.check`` has passed)."""
     if value is None:
         return None
-    return float(value) if np.isscalar(value) else tuple(float(v) for v in value)
+    # np.isscalar's stub narrows to numpy's scalar types, never to a float: hence the casts
+    if np.isscalar(value):
+        return float(cast(float, value))
+    return tuple(float(v) for v in cast(Sequence[float], value))
 
 
 def _objectives(population: Population, n_obj: int) -> np.ndarray:
@@ -436,7 +440,10 @@ class OMOPSO(Algorithm):
         self.leaders_capacity = params.swarm_size if capacity is None else capacity
         self.crowding_measure = CROWDING_MEASURES[params.crowding]
         self.mutate = self._thirds if params.mutation == "thirds" else self._polynomial
-        searches = {"gaussian": GaussianStep, "es": EvolutionStrategyStep}
+        searches: dict[str, type[GaussianStep | EvolutionStrategyStep]] = {
+            "gaussian": GaussianStep,
+            "es": EvolutionStrategyStep,
+        }
         self.local_search = (
             searches[params.local_search](params.local_search_sigma, self.xl, self.xu)
             if params.local_search_evaluations
@@ -452,6 +459,7 @@ class OMOPSO(Algorithm):
     def _polynomial(self, X: np.ndarray, update: int, planned: float) -> np.ndarray:
         """Polynomial mutation of ``mutated_share`` of the swarm (all of it in the paper)."""
         params, rng = self.parameters, self.random_state
+        assert self.mutation_probability is not None  # set by _setup
         chosen = mutated_particles(len(X), params.mutated_share)
         if chosen.all():
             return polynomial_mutation(
@@ -465,6 +473,7 @@ class OMOPSO(Algorithm):
     def _thirds(self, X: np.ndarray, update: int, planned: float) -> np.ndarray:
         """jMetal's non-uniform mutation on one third, uniform on another, none on the last."""
         params, rng = self.parameters, self.random_state
+        assert self.mutation_probability is not None  # set by _setup
         non_uniform, uniform = mutation_thirds(len(X))
         X[non_uniform] = non_uniform_mutation(
             X[non_uniform],
@@ -497,6 +506,7 @@ class OMOPSO(Algorithm):
 
     def _initialize_advance(self, infills: Population | None = None, **kwargs) -> None:
         """Zero velocities, pBest = start, then the first leaders and ε-archive."""
+        assert infills is not None  # pymoo passes the evaluated initial swarm
         swarm = infills[: self.parameters.swarm_size]
         self.pop = swarm
         self.velocity = np.zeros((len(swarm), self.problem.n_var))
@@ -510,6 +520,9 @@ class OMOPSO(Algorithm):
         re-evaluations of OMOPSO-RL+ (if any)."""
         params, rng, n = self.parameters, self.random_state, len(self.pop)
         n_var = self.problem.n_var
+        # set by _initialize_advance, before the first call
+        assert self.velocity is not None and self.leaders_crowding is not None
+        assert self._epsilon_archive is not None
         X = _positions(self.pop, n_var)
         leader = _positions(self.leaders, n_var)[binary_tournament(self.leaders_crowding, n, rng)]
         update = self.n_iter - 1  # velocity updates so far, this one included
@@ -558,6 +571,7 @@ class OMOPSO(Algorithm):
         n_swarm, n_local = params.swarm_size, params.local_search_evaluations
         swarm = infills[:n_swarm]
         self.pop = swarm
+        assert self.personal_best is not None  # set by _initialize_advance
         replace = update_personal_best(
             sanitize_objectives(_objectives(swarm, n_obj)),
             sanitize_objectives(_objectives(self.personal_best, n_obj)),
@@ -623,6 +637,7 @@ class OMOPSO(Algorithm):
             member.set("F", F)
             member.set("evaluations", count + 1)
         archive = self._epsilon_archive
+        assert archive is not None and self.epsilon is not None  # set by _refresh
         F = _objectives(archive, n_obj)
         empty_F, empty_X = np.empty((0, n_obj)), np.empty((0, self.problem.n_var))
         X = _positions(archive, self.problem.n_var)
@@ -650,9 +665,9 @@ class OMOPSO(Algorithm):
         if end is not None:
             span = self.parameters.acceleration_span
             value = coefficient_schedule(value, end, update, planned - 1, span)
-        if np.isscalar(value):
-            return float(value)
-        return self.random_state.uniform(*value, size=n)
+        if np.isscalar(value):  # the casts: see _as_coefficient
+            return float(cast(float, value))
+        return self.random_state.uniform(*cast(tuple[float, float], value), size=n)
 
     def _planned_generations(self) -> float:
         """Generations of the whole run (initial swarm included), for the schedules.

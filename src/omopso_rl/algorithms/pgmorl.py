@@ -397,7 +397,7 @@ class _Recorder:
         self.seed = evaluation_seed(spec.seed)  # our calls' seeds, as a MORLProblem's
         self.ours = _Counts()
         self.known: dict[tuple, tuple[np.ndarray, np.ndarray]] = {}
-        self.history = {name: [] for name in HISTORY_COLUMNS}
+        self.history: dict[str, list[float]] = {name: [] for name in HISTORY_COLUMNS}
         self.fronts: dict[int, np.ndarray] = {}
         self.front = np.empty((0, 2))
         self.weights = np.empty((0, policy.n_weights))

@@ -158,7 +158,7 @@ def run_lockstep(
     with np.errstate(all="ignore"):
         while live.size:
             logits = policy.logits(live, obs)
-            u = uniforms.at(episode_of_task[live], t) if discrete else None
+            u = None if uniforms is None else uniforms.at(episode_of_task[live], t)
             actions = spec.actions(logits, u)
             obs, reward, done, bad = simulation.step(live, actions)
             t += 1
@@ -205,13 +205,11 @@ def evaluate(settings: EvaluationSettings, weights: np.ndarray, seed: int) -> Ev
     # Real environment objects, truncated by their own time limits; at most
     # _MAX_ENVIRONMENT_OBJECTS of them at once, policies taken in groups.
     group = max(1, _MAX_ENVIRONMENT_OBJECTS // settings.episodes)
-    simulation = EnvironmentObjects(
-        settings, min(len(weights), group) * settings.episodes, env, spec
-    )
+    objects = EnvironmentObjects(settings, min(len(weights), group) * settings.episodes, env, spec)
     try:
         parts = [
             run_lockstep(
-                simulation,
+                objects,
                 spec,
                 weights[i : i + group],
                 seed,
@@ -222,7 +220,7 @@ def evaluate(settings: EvaluationSettings, weights: np.ndarray, seed: int) -> Ev
             for i in range(0, len(weights), group)
         ]
     finally:
-        simulation.close()
+        objects.close()
     return Evaluation(
         returns=np.concatenate([p.returns for p in parts]),
         steps=sum(p.steps for p in parts),

@@ -49,9 +49,8 @@ def run_episode(
     discount, steps = 1.0, 0
     while True:
         logits = spec.logits(layers, spec.normalise(np.ravel(obs), normaliser))
-        action = spec.actions(logits, rng.random() if spec.action_type == "discrete" else None)
-        if spec.action_type == "discrete":
-            action = int(action)
+        actions = spec.actions(logits, rng.random() if spec.action_type == "discrete" else None)
+        action = int(actions) if spec.action_type == "discrete" else actions
         obs, reward, terminated, truncated, _ = env.step(action)
         steps += 1
         reward = np.asarray(reward, dtype=np.float64)
@@ -76,7 +75,8 @@ def evaluate(settings: EvaluationSettings, weights: np.ndarray, seed: int) -> Ev
     env = make_env(settings.env_id, settings.max_episode_steps)
     try:
         spec = settings.policy_spec(env.observation_space, env.action_space)
-        n_objectives = int(np.prod(env.unwrapped.reward_space.shape))
+        # MO-Gymnasium's environments add reward_space to gymnasium's Env
+        n_objectives = int(np.prod(env.unwrapped.reward_space.shape))  # type: ignore[attr-defined]
         returns = np.empty((len(weights), settings.episodes, n_objectives))
         steps = diverged = 0
         for i, theta in enumerate(weights):

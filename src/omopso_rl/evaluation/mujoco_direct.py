@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import ctypes
 import os
+from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 from functools import lru_cache
 
@@ -179,8 +180,13 @@ class ThreadedPhysics:
     def _map(self, fn, ids, *arrays) -> None:
         """``fn`` over the episodes ``ids`` on every thread; each thread takes the next
         episode when it is free (the shared iterator), so uneven episodes balance out."""
-        work, ids = iter(range(len(ids))), ids.tolist()
-        futures = [self._pool.submit(fn, data, work, ids, *arrays) for data in self.datas[1:]]
+        work, ids, pool = iter(range(len(ids))), ids.tolist(), self._pool
+        # no pool: a single scratch object, the caller's thread does all the work
+        futures = (
+            []
+            if pool is None
+            else [pool.submit(fn, data, work, ids, *arrays) for data in self.datas[1:]]
+        )
         fn(self.datas[0], work, ids, *arrays)
         for future in futures:
             future.result()
@@ -199,7 +205,7 @@ class Family:
     fields: tuple[str, ...] = ()  # derived MjData fields the observation or reward reads
     needs_contact_forces = False
     # the compiled step of :mod:`.kernels` (state-only families on BatchPhysics), or None
-    kernel = None
+    kernel: Callable[..., tuple] | None = None
 
     def __init__(self, env) -> None:
         self.env = env
@@ -224,7 +230,7 @@ class Family:
     def controls(self, actions: np.ndarray) -> np.ndarray:
         return actions
 
-    def before_step(self, f: dict) -> object:
+    def before_step(self, f: dict) -> np.ndarray:
         """What ``step`` reads before simulating (positions for the velocity rewards)."""
         return f["qpos"][:, 0].copy()
 
@@ -608,6 +614,7 @@ class DirectSimulation:
         ctrl = family.controls(actions)
         if self._kernel is not None:
             rows, physics = _ids32(ids), self.physics
+            assert isinstance(physics, BatchPhysics)  # the only backend with a kernel
             physics.advance(rows, ctrl, family.frame_skip)
             return self._kernel(
                 *physics.kernel_inputs(), rows, ctrl, self._x_before, *self._parameters
