@@ -12,7 +12,11 @@ Seeds: training call ``k`` of a run with seed ``s`` resets its episode ``j`` wit
 ``episode_reset_seed(call_seed(evaluation_seed(s), k), j)`` (:mod:`omopso_rl.seeding`). The
 held-out call's seed is the first candidate ``derive_seed(s, "held-out", i)``, ``i = 0, 1, ...``,
 none of whose episode reset seeds is a reset seed of any training call of the run: the held-out
-episodes are disjoint from the training episodes by construction, not by chance.
+episodes are disjoint from the training episodes by construction, not by chance. In a paired
+study (:mod:`omopso_rl.pairing`) ``s`` is the trial seed, and the calls avoided are the first
+``avoided_calls`` of config.json's ``paired`` entry, a bound on the calls of every algorithm of
+the trial: the held-out episodes are the same for all of them and disjoint from all their
+training episodes.
 """
 
 from __future__ import annotations
@@ -72,15 +76,18 @@ def evaluate_held_out(
     run_seed: int,
     training_calls: int,
     episodes: int = DEFAULT_EPISODES,
+    avoid_calls: int | None = None,
 ) -> HeldOut:
     """Evaluate ``weights`` on ``episodes`` held-out episodes with the run's ``settings``.
 
     ``settings.episodes`` is the run's number of training episodes per evaluation; its
-    ``training_calls`` first calls are the ones whose episodes are avoided.
+    ``training_calls`` first calls are the ones whose episodes are avoided, or the first
+    ``avoid_calls`` where given (a paired study's bound; recorded as ``avoided_calls``).
     """
     if episodes < 1:
         raise UserError(f"held-out episodes must be at least 1, got {episodes}")
-    used = training_reset_seeds(run_seed, training_calls, settings.episodes)
+    avoided = training_calls if avoid_calls is None else max(training_calls, avoid_calls)
+    used = training_reset_seeds(run_seed, avoided, settings.episodes)
     seed, candidate = choose_seed(run_seed, episodes, used)
     result = evaluate(replace(settings, episodes=episodes), weights, seed)
     info = {
@@ -92,6 +99,8 @@ def evaluate_held_out(
         "steps": int(result.steps),
         "diverged": int(result.diverged),
     }
+    if avoid_calls is not None:
+        info["avoided_calls"] = int(avoided)
     return HeldOut(returns=result.mean_returns, info=info)
 
 
@@ -155,12 +164,14 @@ def add_held_out(
         settings = settings_of(record.config, workers)
     except UserError as error:
         raise UserError(f"{path}: {error}") from None
+    paired = record.config.get("paired")
     held_out = evaluate_held_out(
         settings,
         record.weights,
-        run_seed=int(record.config["seed"]),
+        run_seed=int(record.config["seed"] if paired is None else paired["trial_seed"]),
         training_calls=training_calls_of(record),
         episodes=episodes,
+        avoid_calls=None if paired is None else int(paired["avoided_calls"]),
     )
     update_held_out(path, record, held_out.returns, held_out.info)
     return True

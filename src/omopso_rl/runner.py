@@ -30,6 +30,7 @@ from .archive import non_dominated
 from .errors import UserError
 from .evaluation import DEFAULT_ENGINE
 from .heldout import DEFAULT_EPISODES, evaluate_held_out
+from .pairing import avoided_calls, evaluation_basis, initial_population, pairing_entry, start_from
 from .problem import check_bounds, make_problem
 from .runfolder import HISTORY_COLUMNS, RunRecord, place_held_out
 from .seeding import derive_seed, evaluation_seed
@@ -56,6 +57,7 @@ class RunSpec:
     algorithm_options: dict = field(default_factory=dict)
     trial: int | None = None
     held_out_episodes: int = DEFAULT_EPISODES  # episodes of the held-out evaluation; 0: none
+    trial_seed: int | None = None  # a paired study's trial seed (omopso_rl.pairing); None: unpaired
 
     def check(self) -> None:
         """Raise a one-line UserError for any setting of the wrong type or out of range."""
@@ -74,6 +76,12 @@ class RunSpec:
             raise UserError(f"held_out_episodes must be at least 0, got {self.held_out_episodes}")
         if not 0 <= self.seed < 2**63:
             raise UserError(f"seed must lie in [0, 2**63), got {self.seed}")
+        if self.trial_seed is not None and (
+            not isinstance(self.trial_seed, int | np.integer)
+            or isinstance(self.trial_seed, bool)
+            or not 0 <= self.trial_seed < 2**63
+        ):
+            raise UserError(f"trial_seed must be an integer in [0, 2**63), got {self.trial_seed!r}")
         check_bounds(self.bounds)
 
     def check_settings(self) -> None:
@@ -167,7 +175,7 @@ def build_problem(spec: RunSpec) -> Problem:
         hidden=spec.hidden,
         episodes=spec.episodes,
         bounds=spec.bounds,
-        seed=evaluation_seed(spec.seed),
+        seed=evaluation_seed(evaluation_basis(spec)),
         engine=spec.engine,
         workers=spec.workers,
         max_episode_steps=spec.max_episode_steps,
@@ -191,6 +199,9 @@ def run(spec: RunSpec, progress: Progress | None = None) -> RunRecord:
     sign = 1.0 if minimise else -1.0
     algorithm = make_algorithm(
         spec.algorithm, spec.pop_size, problem.n_obj, dict(spec.algorithm_options)
+    )
+    shared = spec.trial_seed is not None and start_from(
+        algorithm, initial_population(spec.trial_seed, spec.pop_size, problem.xl, problem.xu)
     )
     algorithm.setup(
         problem,
@@ -234,6 +245,13 @@ def run(spec: RunSpec, progress: Progress | None = None) -> RunRecord:
         "evaluation_calls": problem.n_calls,
     }
     del config["held_out_episodes"]  # the "held_out" entry records it
+    del config["trial_seed"]  # the "paired" entry records it
+    if spec.trial_seed is not None:
+        config["paired"] = pairing_entry(spec, shared, problem.n_calls)
+        if minimise:  # a test problem has no episodes
+            config["paired"] = {
+                k: config["paired"][k] for k in ("trial_seed", "initial_population")
+            }
     if minimise:  # no policies and no episodes: the settings of either do not apply
         for key in NOT_FOR_TEST_PROBLEMS:
             config.pop(key, None)
@@ -243,9 +261,10 @@ def run(spec: RunSpec, progress: Progress | None = None) -> RunRecord:
         result = evaluate_held_out(
             problem.settings,
             X,
-            run_seed=spec.seed,
+            run_seed=evaluation_basis(spec),
             training_calls=problem.n_calls,
             episodes=spec.held_out_episodes,
+            avoid_calls=avoided_calls(spec, problem.n_calls),
         )
         config = place_held_out(config, result.info)
         held_out = result.returns

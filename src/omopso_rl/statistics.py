@@ -19,6 +19,17 @@ Input is a long-form table, one row per (env, algorithm, trial, indicator) with 
   of the reference over that algorithm: the probability that a reference run is better than
   one of the other's, ties counted half (0.5 = no effect; at 5 trials against 5 a two-sided
   p < 0.05 needs A ≥ 0.92 or ≤ 0.08).
+- Paired tests (a paired study, :mod:`omopso_rl.pairing`): per environment the two-sided
+  Wilcoxon signed-rank test over the trials that both algorithms have, paired by trial
+  (``scipy.stats.wilcoxon``). The differences are oriented so that positive means the
+  reference is better. Zero differences are dropped (Wilcoxon's convention,
+  ``zero_method="wilcox"``); equal absolute differences share their average rank. The p-value
+  is exact (``method="auto"``): the signed-rank distribution without ties or zeros, the
+  enumeration of every sign assignment with them (up to 13 trials; beyond, with ties or zeros,
+  the normal approximation). Every difference zero: p = 1, no arrow. The direction of a
+  significant result is that of the larger of the two signed rank sums. ``paired_effect`` is
+  the share of trials in which the reference is better, zero differences counted half (0.5 =
+  no effect); it is reported for a paired study whichever test gives the arrows.
 - Ranks: per block (an environment, for one indicator; an environment × indicator pair for the
   pooled "overall" ranking) the algorithms are ranked on their mean values, 1 = best, ties
   averaged. Only complete blocks (every algorithm present) are ranked.
@@ -49,6 +60,7 @@ REFERENCE_ALGORITHM = "omopso"
 ALGORITHM_ORDER: tuple[str, ...] = tuple(ALGORITHMS)
 ARROWS: dict[str | None, str] = {"better": "↑", "worse": "↓", "tie": "↔", None: ""}
 TABLE_COLUMNS: tuple[str, ...] = ("env", "algorithm", "trial", "indicator", "value")
+TESTS = ("rank-sum", "signed-rank")
 
 
 @dataclass(frozen=True)
@@ -197,6 +209,51 @@ def rank_sum_test(
     return None if test is None else test["outcome"]
 
 
+def signed_rank(
+    reference: Sequence[float],
+    other: Sequence[float],
+    higher_is_better: bool,
+    alpha: float = ALPHA,
+) -> dict | None:
+    """The two-sided Wilcoxon signed-rank test of ``reference`` against ``other``, paired
+    element by element (trial by trial): ``outcome``, ``p_value`` and ``paired_effect`` (the
+    share of pairs in which ``reference`` is better, ties half); None below 2 pairs."""
+    reference = np.asarray(reference, dtype=float)
+    other = np.asarray(other, dtype=float)
+    if reference.shape != other.shape:
+        raise ValueError("a paired test needs as many values on each side")
+    if len(reference) < 2:
+        return None
+    d = reference - other if higher_is_better else other - reference
+    paired_effect = float(np.mean((d > 0) + 0.5 * (d == 0)))
+    nonzero = d[d != 0]
+    if not len(nonzero):
+        return {"outcome": "tie", "p_value": 1.0, "paired_effect": paired_effect}
+    result = stats.wilcoxon(d, zero_method="wilcox", alternative="two-sided", method="auto")
+    p_value = float(result.pvalue) if np.isfinite(result.pvalue) else None
+    ranks = stats.rankdata(np.abs(nonzero))
+    plus, minus = ranks[nonzero > 0].sum(), ranks[nonzero < 0].sum()
+    outcome = "tie"
+    if p_value is not None and p_value < alpha and plus != minus:
+        outcome = "better" if plus > minus else "worse"
+    return {"outcome": outcome, "p_value": p_value, "paired_effect": paired_effect}
+
+
+def _trial_order(label: str) -> tuple:
+    return (0, int(label), "") if label.isdigit() else (1, 0, label)
+
+
+def paired_samples(
+    reference: Mapping[str, float], other: Mapping[str, float]
+) -> tuple[np.ndarray, np.ndarray]:
+    """The values of the trials both sides have (trial -> value), in trial order."""
+    common = sorted(set(reference) & set(other), key=_trial_order)
+    return (
+        np.array([reference[t] for t in common], dtype=float),
+        np.array([other[t] for t in common], dtype=float),
+    )
+
+
 def best_marks(means: Mapping[str, float], higher_is_better: bool) -> dict[str, str | None]:
     """``"best"`` for the algorithms with the best mean, ``"second"`` for the next distinct mean."""
     finite = sorted({v for v in means.values() if np.isfinite(v)}, reverse=higher_is_better)
@@ -222,6 +279,18 @@ def _cell(samples: np.ndarray) -> dict:
 # --- the whole summary ---------------------------------------------------------------------------
 
 
+def group_trials(
+    observations: Iterable[Observation],
+) -> dict[str, dict[str, dict[str, dict[str, float]]]]:
+    """indicator -> env -> algorithm -> {trial: value}, non-finite values left out."""
+    nested: dict[str, dict[str, dict[str, dict[str, float]]]] = {}
+    for o in observations:
+        if np.isfinite(o.value):
+            cell = nested.setdefault(o.indicator, {}).setdefault(o.env, {})
+            cell.setdefault(o.algorithm, {})[o.trial] = o.value
+    return nested
+
+
 def group(observations: Iterable[Observation]) -> dict[str, dict[str, dict[str, np.ndarray]]]:
     """indicator -> env -> algorithm -> values over trials (in trial order), non-finite left out."""
     nested: dict[str, dict[str, dict[str, list[tuple[str, float]]]]] = {}
@@ -243,14 +312,25 @@ def summarise(
     observations: Iterable[Observation],
     alpha: float = ALPHA,
     reference: str = REFERENCE_ALGORITHM,
+    test: str = "rank-sum",
+    paired: bool = False,
 ) -> dict:
     """Every statistic of the paper's Table 1 and Figure 3, as a JSON-ready dict.
 
     Keys: ``algorithms``, ``environments``, ``indicators``, ``alpha``, one entry per indicator
     (``cells``, ``average_ranks``, ``friedman``, ``critical_difference``, ``n_blocks``,
     ``blocks``) and ``overall`` (the same ranking, pooled over every environment × indicator).
-    ``reference`` is the algorithm whose rank-sum test against every other fills the arrows.
+    ``reference`` is the algorithm whose ``test`` (``"rank-sum"`` or ``"signed-rank"``, the
+    latter paired by trial) against every other fills the arrows. With ``paired`` (a paired
+    study) the summary also says ``paired`` and ``test``, and each tested cell has its
+    ``paired_effect``; without, it is what it was before paired studies existed.
     """
+    if test not in TESTS:
+        raise UserError(f"unknown test {test!r}; choose one of {', '.join(TESTS)}")
+    if test == "signed-rank" and not paired:
+        raise UserError("the signed-rank test pairs trials: it needs a paired study")
+    observations = list(observations)
+    by_trial = group_trials(observations)
     grouped = group(observations)
     if not grouped:
         raise UserError("no observations to summarise")
@@ -266,6 +346,8 @@ def summarise(
         "alpha": alpha,
         "reference_algorithm": reference,
     }
+    if paired:
+        summary.update(paired=True, test=test)
     pooled_values, pooled_sense, pooled_blocks = [], [], []
     for indicator in indicators:
         higher = HIGHER_IS_BETTER[indicator]
@@ -279,18 +361,28 @@ def summarise(
             env_cells = {a: _cell(samples[a]) for a in present}
             marks = best_marks({a: env_cells[a]["mean"] for a in present}, higher)
             reference_sample = samples.get(reference)
+            trials = by_trial[indicator][env]
             for a in present:
-                test = None
+                unpaired = pairs = None
                 if reference_sample is not None and a != reference:
-                    test = rank_sum(reference_sample, samples[a], higher, alpha)
-                outcome = None if test is None else test["outcome"]
+                    unpaired = rank_sum(reference_sample, samples[a], higher, alpha)
+                    if paired:
+                        pairs = signed_rank(
+                            *paired_samples(trials[reference], trials[a]), higher, alpha
+                        )
+                shown = pairs if test == "signed-rank" else unpaired
+                outcome = None if shown is None else shown["outcome"]
                 env_cells[a].update(
                     vs_reference=outcome,
                     arrow=ARROWS[outcome],
                     mark=marks[a],
-                    p_value=None if test is None else test["p_value"],
-                    a12=None if test is None else test["a12"],
+                    p_value=None if shown is None else shown["p_value"],
+                    a12=None if unpaired is None else unpaired["a12"],
                 )
+                if paired:
+                    env_cells[a]["paired_effect"] = (
+                        None if pairs is None else pairs["paired_effect"]
+                    )
             cells[env] = env_cells
             if len(present) == len(algorithms):
                 block_values.append([env_cells[a]["mean"] for a in algorithms])

@@ -10,7 +10,10 @@ The study folder ``<out>`` (kept by :mod:`omopso_rl.jobs`) holds
 - ``failures.json``: the jobs that failed in the last invocation, with their errors.
 
 Job ``(env_id, algorithm, trial)`` runs with seed ``derive_seed(study_seed, env_id, algorithm,
-trial)``, so its result does not depend on which other jobs run, in what order, or where.
+trial)``, so its result does not depend on which other jobs run, in what order, or where. In a
+paired study (``paired = true``) every job of a trial also gets the trial seed of
+:mod:`omopso_rl.pairing`: the algorithms of one trial start from the same policies and meet
+the same episodes.
 Starting the same study again runs only the jobs without a run folder.
 """
 
@@ -28,6 +31,7 @@ from .errors import UserError
 from .evaluation import DEFAULT_ENGINE, ENGINES
 from .executors import EXECUTORS, JobFailure, make_executor, report_progress
 from .heldout import DEFAULT_EPISODES as DEFAULT_HELD_OUT_EPISODES
+from .pairing import trial_seed
 from .problem import check_bounds
 from .runner import RunSpec
 from .runner import run as run_spec
@@ -53,6 +57,7 @@ SCHEMA: dict[str, dict[str, tuple[tuple[type, ...], str]]] = {
         "environments": ((list,), "a list of environment ids"),
         "algorithms": ((list,), "a list of algorithm names"),
         "trials": (_INT, "an integer"),
+        "paired": ((bool,), "true or false"),
     },
     "run": {
         "pop_size": (_INT, "an integer"),
@@ -83,6 +88,7 @@ class Job:
     algorithm: str
     trial: int
     seed: int
+    trial_seed: int | None = None  # a paired study's trial seed (omopso_rl.pairing)
 
     @property
     def label(self) -> str:
@@ -112,6 +118,7 @@ class Study:
     engine: str = DEFAULT_ENGINE
     held_out_episodes: int = DEFAULT_HELD_OUT_EPISODES
     algorithm_options: dict[str, dict] = field(default_factory=dict)
+    paired: bool = False
     # Execution: where and how wide the jobs run; never changes a result.
     workers: int | None = None
     executor: str = "local"
@@ -133,12 +140,20 @@ class Study:
             for name in self.algorithms
             if self.algorithm_options.get(name)
         }
+        if not self.paired:  # an unpaired study keeps the identity it had before pairing existed
+            del data["paired"]
         return data
 
     def jobs(self) -> list[Job]:
         """Every job, trial by trial (so that a stopped study holds whole trials first)."""
         return [
-            Job(env_id, algorithm, trial, derive_seed(self.seed, env_id, algorithm, trial))
+            Job(
+                env_id,
+                algorithm,
+                trial,
+                derive_seed(self.seed, env_id, algorithm, trial),
+                trial_seed(self.seed, env_id, trial) if self.paired else None,
+            )
             for trial in range(self.trials)
             for env_id in self.environments
             for algorithm in self.algorithms
@@ -163,6 +178,7 @@ class Study:
             algorithm_options=dict(self.algorithm_options.get(job.algorithm, {})),
             trial=job.trial,
             held_out_episodes=self.held_out_episodes,
+            trial_seed=job.trial_seed,
         )
 
 
@@ -171,7 +187,10 @@ class Study:
 
 
 def _check_type(where: str, value, kinds: tuple[type, ...], what: str) -> None:
-    if isinstance(value, bool) or not isinstance(value, kinds):
+    if kinds == (bool,):
+        if not isinstance(value, bool):
+            raise UserError(f"{where} must be {what}, got {value!r}")
+    elif isinstance(value, bool) or not isinstance(value, kinds):
         raise UserError(f"{where} must be {what}, got {value!r}")
 
 
@@ -307,6 +326,7 @@ def build_study(data: dict, source: str = "study file", overrides: dict | None =
         engine=engine or DEFAULT_ENGINE,
         held_out_episodes=run.get("held_out_episodes", DEFAULT_HELD_OUT_EPISODES),
         algorithm_options={name: dict(options.get(name, {})) for name in algorithms},
+        paired=head.get("paired", False),
         workers=workers,
         executor=executor,
         address=execution.get("address"),
@@ -513,6 +533,8 @@ def run_study(
 
         def annotate(job: Job, record) -> None:
             record.config["study"] = {"name": study.name, "seed": study.seed, "job_seed": job.seed}
+            if job.trial_seed is not None:
+                record.config["study"].update(paired=True, trial_seed=job.trial_seed)
 
         result = jobs.run_jobs(
             study.jobs(),

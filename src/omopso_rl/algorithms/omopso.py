@@ -405,6 +405,12 @@ class OMOPSO(Algorithm):
         self.leaders_crowding: np.ndarray | None = None
         self.epsilon: np.ndarray | None = None
         self.mutation_probability: float | None = None
+        self.initial_positions: np.ndarray | None = None
+
+    def start_from(self, X: np.ndarray) -> None:
+        """Start from the positions ``X`` (``pop_size`` rows) instead of a uniform draw of
+        its own (a paired study's shared population; ``initial_scale`` still applies)."""
+        self.initial_positions = np.array(X, dtype=float)
 
     # pymoo's ``archive`` slot holds the ε-archive; its only other use (keeping every infill)
     # does not apply to OMOPSO.
@@ -487,7 +493,13 @@ class OMOPSO(Algorithm):
         """The initial swarm (and the generation's other evaluations): uniform within bounds,
         or within boxes shrunk around the centre (``initial_scale``)."""
         rng, n = self.random_state, self.pop_size
-        X = self.xl + rng.random((n, self.problem.n_var)) * (self.xu - self.xl)
+        X = self.initial_positions
+        if X is None:
+            X = self.xl + rng.random((n, self.problem.n_var)) * (self.xu - self.xl)
+        elif X.shape == (n, self.problem.n_var):
+            X = X.copy()
+        else:
+            raise UserError(f"initial positions of shape {X.shape}, not {(n, self.problem.n_var)}")
         smallest, largest = self.parameters.initial_scale
         if (smallest, largest) != (1.0, 1.0):
             centre = (self.xl + self.xu) / 2

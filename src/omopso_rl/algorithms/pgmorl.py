@@ -29,6 +29,7 @@ from ..archive import non_dominated
 from ..errors import UserError
 from ..evaluation import DEFAULT_ENGINE, EvaluationSettings, evaluate
 from ..heldout import evaluate_held_out
+from ..pairing import avoided_calls, evaluation_basis, pairing_entry
 from ..policies import PolicySpec
 from ..runfolder import HISTORY_COLUMNS, RunRecord, place_held_out
 from ..seeding import call_seed, derive_seed, evaluation_seed
@@ -394,7 +395,7 @@ class _Recorder:
             workers=spec.workers,
             policy=policy,
         )
-        self.seed = evaluation_seed(spec.seed)  # our calls' seeds, as a MORLProblem's
+        self.seed = evaluation_seed(evaluation_basis(spec))  # our calls' seeds, as a MORLProblem's
         self.ours = _Counts()
         self.known: dict[tuple, tuple[np.ndarray, np.ndarray]] = {}
         self.history = {name: [] for name in HISTORY_COLUMNS}
@@ -586,14 +587,18 @@ def run(spec, progress=None) -> RunRecord:
         "evaluation_calls": recorder.round,  # ours: one per round (held-out seeds avoid them)
     }
     del config["held_out_episodes"]  # the "held_out" entry records it
+    del config["trial_seed"]  # the "paired" entry records it
+    if spec.trial_seed is not None:  # its own networks: only the episodes are shared
+        config["paired"] = pairing_entry(spec, False, recorder.round)
     held_out = None
     if spec.held_out_episodes:
         result = evaluate_held_out(
             recorder.settings,
             recorder.weights,
-            run_seed=spec.seed,
+            run_seed=evaluation_basis(spec),
             training_calls=recorder.round,
             episodes=spec.held_out_episodes,
+            avoid_calls=avoided_calls(spec, recorder.round),
         )
         config = place_held_out(config, result.info)
         held_out = result.returns

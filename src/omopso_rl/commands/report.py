@@ -52,6 +52,13 @@ def add_parser(subparsers) -> None:
         "(default: %(default)s)",
     )
     parser.add_argument(
+        "--test",
+        choices=("rank-sum", "signed-rank"),
+        default=None,
+        help="the test behind Table 1's arrows: signed-rank (paired by trial; the default for "
+        "a paired study, refused for an unpaired one) or rank-sum (the default otherwise)",
+    )
+    parser.add_argument(
         "--videos",
         action="store_true",
         help="also render videos of the extremes and the knee of each algorithm's best trial "
@@ -87,6 +94,7 @@ def run(args: argparse.Namespace) -> int:
             hv=args.hv,
             reference_algorithm=args.reference,
             videos=args.videos,
+            test=args.test,
         )
     skipped = len(summary["skipped_runs"])
     note = f", {skipped} skipped" if skipped else ""

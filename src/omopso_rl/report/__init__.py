@@ -35,10 +35,18 @@ import numpy as np
 from ..errors import UserError
 from ..indicators import HV_REFERENCE_POINT, HVBounds, normalisation_bounds, reference_front
 from ..render import Rendering, check_opengl
-from ..statistics import REFERENCE_ALGORITHM, Observation, json_ready, summarise
+from ..statistics import REFERENCE_ALGORITHM, TESTS, Observation, json_ready, summarise
 from .figures import BAND, CENTRE, FRONT_SOURCE, best_trial_fronts, draw_figures
 from .interactive import front_html, write_plotly_js
-from .loading import RunResult, Warn, load_results, require_held_out, safe_name, warn_stderr
+from .loading import (
+    RunResult,
+    Warn,
+    choose_test,
+    load_results,
+    require_held_out,
+    safe_name,
+    warn_stderr,
+)
 from .numbers import (
     HV_METHODS,
     RETURNS,
@@ -142,13 +150,16 @@ def build_report(
     videos: bool = False,
     video_rendering: Rendering | None = None,
     progress: bool = True,
+    test: str | None = None,
 ) -> dict:
     """Write the whole report of the runs under ``results_dir`` into ``out_dir``; return summary.
 
     ``returns``: ``"held-out"`` (each run's final set re-evaluated on held-out episodes; every
     run must have them) or ``"training"``. ``hv``: ``"bounds"`` (normalised with the bounds of
     every final set of the environment, reference point 1.1) or ``"reference-front"``.
-    ``reference_algorithm``: the algorithm whose rank-sum tests against the others give Table 1's arrows.
+    ``reference_algorithm``: the algorithm whose tests against the others give Table 1's arrows;
+    ``test``: ``"rank-sum"`` or ``"signed-rank"`` (paired by trial, only for a paired study);
+    None: the signed-rank test for a paired study, the rank-sum test otherwise.
     ``videos``: also render the extremes and the knee of each algorithm's best trial (with
     ``video_rendering``, default :data:`REPORT_RENDERING`); without OpenGL this fails at once,
     in one line, before anything is written.
@@ -160,7 +171,10 @@ def build_report(
     if hv not in HV_METHODS:
         raise UserError(f"HV normalisation must be one of {', '.join(HV_METHODS)}, not {hv!r}")
     out_dir = Path(out_dir)
+    if test is not None and test not in TESTS:
+        raise UserError(f"test must be one of {', '.join(TESTS)}, not {test!r}")
     runs, skipped = load_results(results_dir, warn)
+    paired, test = choose_test(runs, test)
     held_out_episodes = require_held_out(runs, results_dir) if returns == "held-out" else None
     if videos:
         check_opengl()
@@ -218,7 +232,7 @@ def build_report(
         writer.writerows([*row[:4], repr(float(row[4])), returns] for row in finals_rows)
 
     observations = [Observation(*row) for row in finals_rows]
-    summary = summarise(observations, reference=reference_algorithm)
+    summary = summarise(observations, reference=reference_algorithm, test=test, paired=paired)
     summary.update(
         returns=returns,
         held_out_episodes=held_out_episodes,

@@ -38,6 +38,7 @@ class RunResult:
     held_out: np.ndarray | None = None  # held-out returns of the final set (rows of front.csv)
     held_out_episodes: int | None = None
     steps: np.ndarray | None = None  # cumulative environment steps at those generations
+    trial_seed: int | None = None  # a paired study's trial seed (config.json's "paired")
 
     @property
     def final_front(self) -> np.ndarray:
@@ -95,6 +96,7 @@ def _run_result(record) -> RunResult:
         held_out=record.held_out,
         held_out_episodes=held_out.get("episodes") if record.held_out is not None else None,
         steps=column("steps"),
+        trial_seed=(record.config.get("paired") or {}).get("trial_seed"),
     )
 
 
@@ -194,3 +196,29 @@ def require_held_out(runs: list[RunResult], results_dir: str | Path) -> int:
             "or report the training returns with --returns training"
         )
     return episodes
+
+
+def is_paired(runs: list[RunResult]) -> bool:
+    """Whether ``runs`` come from a paired study: every run has a trial seed, and the runs of
+    one environment and trial share theirs."""
+    seeds: dict[tuple[str, str], int] = {}
+    for run in runs:
+        if run.trial_seed is None:
+            return False
+        if seeds.setdefault((run.env, run.trial), run.trial_seed) != run.trial_seed:
+            return False
+    return bool(runs)
+
+
+def choose_test(runs: list[RunResult], test: str | None) -> tuple[bool, str]:
+    """(paired, test): the signed-rank test by default for a paired study, the rank-sum test
+    otherwise; the signed-rank test on unpaired runs is a one-line UserError."""
+    paired = is_paired(runs)
+    if test is None:
+        return paired, "signed-rank" if paired else "rank-sum"
+    if test == "signed-rank" and not paired:
+        raise UserError(
+            "--test signed-rank needs a paired study (paired = true): these runs do not share "
+            "their trials' seeds; use --test rank-sum"
+        )
+    return paired, test

@@ -9,7 +9,7 @@ from ..plots import INDICATOR_LABELS, display_name
 from .figures import BAND, CENTRE, FRONT_SOURCE
 from .interactive import PLOTLY_JS
 from .loading import safe_name
-from .tables import ranks_html, returns_caption, table_html
+from .tables import ranks_html, returns_caption, table_html, test_name
 
 _CSS = """
 body { font-family: sans-serif; max-width: 1300px; margin: 2em auto; padding: 0 1em; color: #222; }
@@ -179,8 +179,14 @@ def write_index(
         "each environment. "
         "Bold: best; grey: second best. Arrows, in every other algorithm's cell: "
         f"{html.escape(display_name(summary['reference_algorithm']))} significantly "
-        f"better (↑), worse (↓) or not different (↔), two-sided Wilcoxon rank-sum test, "
-        f"α = {alpha}; none where a cell has fewer than two trials.</p>"
+        f"better (↑), worse (↓) or not different (↔), {html.escape(test_name(summary))}, "
+        f"α = {alpha}; none where a cell has fewer than two trials"
+        + (
+            "; the tooltip's paired effect is the share of trials in which it is better (ties half)"
+            if summary.get("paired")
+            else ""
+        )
+        + ".</p>"
     )
     if summary["reference_algorithm"] not in summary["algorithms"]:
         reference = html.escape(display_name(summary["reference_algorithm"]))

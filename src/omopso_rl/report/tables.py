@@ -81,6 +81,29 @@ def returns_caption(summary: dict) -> str | None:
     return text
 
 
+def test_name(summary: dict) -> str:
+    """The test behind the arrows, as the page and the tables name it."""
+    if not summary.get("paired"):
+        return "two-sided Wilcoxon rank-sum test"
+    if summary.get("test") == "signed-rank":
+        return (
+            "two-sided Wilcoxon signed-rank test paired by trial (a paired study: the "
+            "algorithms of a trial start from the same policies and meet the same episodes; "
+            "zero differences dropped)"
+        )
+    return "two-sided Wilcoxon rank-sum test, unpaired (of a paired study, asked for)"
+
+
+def test_caption(summary: dict) -> str | None:
+    """The sentence that tells which test a paired study's table shows (None: unpaired)."""
+    if not summary.get("paired"):
+        return None
+    return (
+        f"Arrows: {test_name(summary)}, α = {summary['alpha']}. Paired effect: the share of "
+        "trials in which the reference is better (ties half)."
+    )
+
+
 def table_rows(summary: dict) -> list[tuple[str, str, dict[str, dict | None]]]:
     """(env, algorithm, {indicator: cell or None}) in the paper's order."""
     rows = []
@@ -100,6 +123,8 @@ def table_markdown(summary: dict) -> str:
     labels = [INDICATOR_LABELS[i] for i in summary["indicators"]]
     caption = returns_caption(summary)
     lines = [caption, ""] if caption else []
+    if test_caption(summary):
+        lines += [test_caption(summary), ""]
     lines += [
         "| Environment | Algorithm | " + " | ".join(labels) + " |",
         "| --- | --- | " + " | ".join("---" for _ in labels) + " |",
@@ -138,7 +163,9 @@ def table_latex(summary: dict) -> str:
     lines = [
         "% Table 1: mean $\\pm$ std over trials (final generation). Best in bold, second in gray;",
         f"% arrows: {display_name(summary['reference_algorithm'])} significantly better / worse / "
-        "not different (rank-sum test).",
+        "not different ("
+        + ("rank-sum test" if not summary.get("paired") else test_name(summary))
+        + ").",
         "% Needs \\usepackage{xcolor}.",
         *([f"% {returns_caption(summary)}"] if returns_caption(summary) else []),
         "\\begin{tabular}{ll" + "l" * len(indicators) + "}",
@@ -191,11 +218,17 @@ TABLE_CSV_COLUMNS = (
 )
 
 
+# The columns a paired study's table.csv has besides TABLE_CSV_COLUMNS.
+PAIRED_CSV_COLUMNS = ("test", "paired_effect")
+
+
 def write_table_csv(summary: dict, path: Path) -> None:
-    """Table 1 in long form, the marks and test outcomes as columns."""
+    """Table 1 in long form, the marks and test outcomes as columns (a paired study's also
+    the test behind the arrows and each cell's paired effect)."""
+    paired = bool(summary.get("paired"))
     with open(path, "w", newline="") as handle:
         writer = csv.writer(handle)
-        writer.writerow(TABLE_CSV_COLUMNS)
+        writer.writerow(TABLE_CSV_COLUMNS + (PAIRED_CSV_COLUMNS if paired else ()))
         for env, algorithm, cells in table_rows(summary):
             for indicator, cell in cells.items():
                 if cell is None:
@@ -215,6 +248,16 @@ def write_table_csv(summary: dict, path: Path) -> None:
                         "" if cell.get("a12") is None else repr(cell["a12"]),
                         summary.get("returns", ""),
                     ]
+                    + (
+                        [
+                            summary["test"],
+                            ""
+                            if cell.get("paired_effect") is None
+                            else repr(cell["paired_effect"]),
+                        ]
+                        if paired
+                        else []
+                    )
                 )
 
 
@@ -222,7 +265,10 @@ def _test_title(cell: dict) -> str:
     """The rank-sum test behind a cell's arrow, as a tooltip (empty without a test)."""
     if cell.get("p_value") is None or cell.get("a12") is None:
         return ""
-    return html.escape(f"p = {cell['p_value']:.3g}, A12 = {cell['a12']:.2f}", quote=True)
+    text = f"p = {cell['p_value']:.3g}, A12 = {cell['a12']:.2f}"
+    if cell.get("paired_effect") is not None:
+        text += f", paired effect = {cell['paired_effect']:.2f}"
+    return html.escape(text, quote=True)
 
 
 def table_html(summary: dict) -> str:
