@@ -19,6 +19,7 @@ from omopso_rl.statistics import (
     rank_sum,
     rank_sum_test,
     read_table,
+    signed_rank,
     summarise,
     vargha_delaney_a,
 )
@@ -276,3 +277,88 @@ def test_reference_algorithm_can_be_chosen():
     assert chosen["reference_algorithm"] == "omopso-plus"
     assert cells["omopso"]["vs_reference"] == "better" and cells["omopso"]["arrow"] == "↑"
     assert cells["omopso-plus"]["vs_reference"] is None
+
+
+# --- the signed-rank test of a paired study ------------------------------------------------------
+
+
+def test_signed_rank_by_hand_without_ties():
+    # d = 1..5, all for the reference: W- = 0, and of the 2^5 sign assignments only "all +"
+    # and "all -" are that extreme: p = 2 / 32, not significant at 5 trials; 2 / 64 at 6.
+    five = signed_rank([2, 3, 4, 5, 6], [1, 1, 1, 1, 1], higher_is_better=True)
+    assert five == {"outcome": "tie", "p_value": pytest.approx(2 / 32), "paired_effect": 1.0}
+    six = signed_rank([2, 3, 4, 5, 6, 7], [1] * 6, higher_is_better=True)
+    assert six["outcome"] == "better" and six["p_value"] == pytest.approx(2 / 64)
+    # a lower-is-better indicator: the reference's smaller values are better
+    low = signed_rank([1] * 6, [2, 3, 4, 5, 6, 7], higher_is_better=False)
+    assert low["outcome"] == "better" and low["paired_effect"] == 1.0
+    worse = signed_rank([2, 3, 4, 5, 6, 7], [1] * 6, higher_is_better=False)
+    assert worse["outcome"] == "worse" and worse["paired_effect"] == 0.0
+
+
+def test_signed_rank_by_hand_with_ties_and_zero_differences():
+    # d = (3, -1, 2, -2, 5): |d| ranks 4, 1, 2.5, 2.5, 5 (ties share their average rank),
+    # W- = 3.5. Sign assignments with a negative rank sum <= 3.5: {}, {1}, {2.5}, {2.5'},
+    # {1, 2.5}, {1, 2.5'}: 6 of 32 each side, p = 12 / 32.
+    tied = signed_rank([3, -1, 2, -2, 5], [0] * 5, higher_is_better=True)
+    assert tied["p_value"] == pytest.approx(12 / 32) and tied["outcome"] == "tie"
+    assert tied["paired_effect"] == pytest.approx(3 / 5)
+    # a zero difference is dropped (Wilcoxon's convention): d = (0, 1..6) tests as 1..6,
+    # p = 2 / 64; in the paired effect it counts half: (6 + 0.5) / 7.
+    zero = signed_rank([0, 1, 2, 3, 4, 5, 6], [0] * 7, higher_is_better=True)
+    assert zero["p_value"] == pytest.approx(2 / 64) and zero["outcome"] == "better"
+    assert zero["paired_effect"] == pytest.approx(6.5 / 7)
+    # every difference zero: p = 1, no arrow, no effect
+    same = signed_rank([0.3, 0.5, 0.7], [0.3, 0.5, 0.7], higher_is_better=True)
+    assert same == {"outcome": "tie", "p_value": 1.0, "paired_effect": 0.5}
+    # one nonzero difference among zeros: p = 1 as well
+    assert signed_rank([1, 0, 0], [0, 0, 0], True)["p_value"] == pytest.approx(1.0)
+    assert signed_rank([1.0], [0.0], True) is None
+    with pytest.raises(ValueError):
+        signed_rank([1, 2], [1, 2, 3], True)
+
+
+def _trial_observations(reference: list[float], other: list[float]) -> list[Observation]:
+    """Observations of one environment and indicator, trials given out of order (by label)."""
+    rows = [Observation("env_a", "omopso", str(t), "hv", v) for t, v in enumerate(reference)]
+    rows += [Observation("env_a", "nsga2", str(t), "hv", v) for t, v in enumerate(other)]
+    return rows[::-1]
+
+
+def test_summary_pairs_trials_for_the_signed_rank_test():
+    # Trials that differ a lot from each other, the reference better by 1 in each of 12
+    # (labels 0..11, so that "10" and "11" must be paired by label, not by text order): the
+    # rank-sum test sees no difference, the signed-rank test sees it in every trial.
+    reference = [10.0 * t for t in range(12)]
+    observations = _trial_observations(reference, [v - 1 for v in reference])
+    unpaired = summarise(observations)
+    assert "paired" not in unpaired and "test" not in unpaired
+    cell = unpaired["hv"]["cells"]["env_a"]["nsga2"]
+    assert cell["vs_reference"] == "tie" and "paired_effect" not in cell
+    paired = summarise(observations, test="signed-rank", paired=True)
+    assert paired["paired"] is True and paired["test"] == "signed-rank"
+    cell = paired["hv"]["cells"]["env_a"]["nsga2"]
+    assert cell["vs_reference"] == "better" and cell["arrow"] == "↑"
+    assert cell["paired_effect"] == 1.0
+    assert cell["p_value"] == pytest.approx(2 / 2**12)
+    assert cell["a12"] == unpaired["hv"]["cells"]["env_a"]["nsga2"]["a12"]
+    # the rank-sum test on a paired study: its arrows, with the paired effect beside them
+    shown = summarise(observations, test="rank-sum", paired=True)
+    assert shown["hv"]["cells"]["env_a"]["nsga2"]["vs_reference"] == "tie"
+    assert shown["hv"]["cells"]["env_a"]["nsga2"]["paired_effect"] == 1.0
+    # Friedman and the ranks do not depend on the test
+    assert (
+        shown["hv"]["average_ranks"]
+        == paired["hv"]["average_ranks"]
+        == (unpaired["hv"]["average_ranks"])
+    )
+    with pytest.raises(UserError, match="needs a paired study"):
+        summarise(observations, test="signed-rank")
+    with pytest.raises(UserError, match="unknown test"):
+        summarise(observations, test="t-test", paired=True)
+
+
+def test_signed_rank_uses_only_the_trials_both_algorithms_have():
+    observations = _trial_observations([5, 6, 7, 8, 9, 10, 11], [4, 5, 6, 7, 8, 9])
+    cell = summarise(observations, test="signed-rank", paired=True)["hv"]["cells"]["env_a"]
+    assert cell["nsga2"]["p_value"] == pytest.approx(2 / 64)  # six pairs, all for omopso

@@ -179,6 +179,25 @@ def test_longer_study_doubles_only_the_generations_on_seeds_of_its_own():
     assert not seeds & ({j.seed for j in bench.jobs()} | {j.seed for j in confirm.jobs()})
 
 
+def test_paired_study_repeats_the_confirmation_study_paired_on_seeds_of_its_own():
+    # studies/paired.toml measures what pairing buys: the confirmation study's settings and
+    # algorithms as a paired study, and no job or trial seed shared with the bench, the
+    # confirmation or the longer study.
+    root = Path(__file__).resolve().parents[1] / "studies"
+    bench, confirm, longer, paired = (
+        load_study(root / f"{n}.toml") for n in ("bench", "confirm", "longer", "paired")
+    )
+    same = ("environments", "algorithms", "pop_size", "generations", "episodes")
+    same += ("max_episode_steps", "hidden", "held_out_episodes", "trials")
+    assert all(getattr(confirm, key) == getattr(paired, key) for key in same)
+    assert paired.paired and not (bench.paired or confirm.paired or longer.paired)
+    jobs = paired.jobs()
+    seeds = {j.seed for j in jobs} | {j.trial_seed for j in jobs}
+    assert len(seeds) == len(jobs) + len(jobs) // len(paired.algorithms)
+    others = {j.seed for study in (bench, confirm, longer) for j in study.jobs()}
+    assert not seeds & others
+
+
 def test_jobs_and_their_seeds(tmp_path):
     study = load_study(
         write_study(tmp_path), {"environments": ["mo-swimmer-v5", "deep-sea-treasure-v0"]}

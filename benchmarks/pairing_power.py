@@ -1,0 +1,133 @@
+"""What pairing buys: the spread of the HV difference between two algorithms, paired against
+unpaired, and how many environments each design calls significant.
+
+    python benchmarks/pairing_power.py PAIRED_STUDY UNPAIRED_STUDY [--trials 5 10]
+        [--reference omopso] [--other omopso-plus] [--returns held-out]
+
+Both folders are study folders (e.g. ``results/paired`` of studies/paired.toml and
+``results/confirm`` of studies/confirm.toml). Each run's final set is scored by HV on the
+report's default normalisation (per environment, the bounds of every final set), with the
+bounds taken over both studies together, so that both designs are measured on one scale. For
+each number of trials ``n`` (the first ``n`` trials of each study; trials are independent), per
+environment: the standard deviation over trials of ``HV(reference, k) - HV(other, k)`` (in the
+paired study the difference within trial ``k``; in the unpaired one the same formula on trial
+``k`` of each algorithm as it ran, which shares nothing), and the p-value of the test each
+design allows: the signed-rank test paired by trial, the rank-sum test unpaired. The last line
+of each table counts the environments with p < 0.05.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from omopso_rl.errors import UserError
+from omopso_rl.indicators import compute_indicators, reference_front
+from omopso_rl.report.loading import is_paired, load_results, trial_key
+from omopso_rl.report.numbers import environment_bounds, final_episodes, final_set
+from omopso_rl.statistics import ALPHA, order_environments, rank_sum, signed_rank
+
+
+def final_hv(folders: dict[str, Path], returns: str) -> dict[tuple[str, str, str, str], float]:
+    """(design, env, algorithm, trial) -> HV of the run's final set, bounds over all designs."""
+    runs = {
+        design: load_results(folder, lambda message: None)[0] for design, folder in folders.items()
+    }
+    if not is_paired(runs["paired"]):
+        raise UserError(f"{folders['paired']} is not a paired study (paired = true)")
+    values = {}
+    environments = {r.env for design_runs in runs.values() for r in design_runs}
+    for env in environments:
+        members = [(d, r) for d, design_runs in runs.items() for r in design_runs if r.env == env]
+        fronts = [final_set(r, returns) for _, r in members]
+        bounds, _ = environment_bounds(fronts, [final_episodes(r, returns) for _, r in members])
+        reference = reference_front(fronts)
+        for (design, run), front in zip(members, fronts, strict=True):
+            hv = compute_indicators(front, reference, bounds=bounds)["hv"]
+            values[(design, env, run.algorithm, run.trial)] = hv
+    return values
+
+
+def power_rows(
+    values: dict, reference: str, other: str, trials: int, alpha: float = ALPHA
+) -> list[dict]:
+    """One row per environment: SD of the difference and p-value, paired and unpaired."""
+    rows = []
+    for env in order_environments({key[1] for key in values}):
+        row = {"env": env}
+        for design in ("paired", "unpaired"):
+            labels = sorted(
+                {t for (d, e, a, t) in values if d == design and e == env and a == reference}
+                & {t for (d, e, a, t) in values if d == design and e == env and a == other},
+                key=trial_key,
+            )[:trials]
+            ours = np.array([values[(design, env, reference, t)] for t in labels])
+            theirs = np.array([values[(design, env, other, t)] for t in labels])
+            difference = ours - theirs
+            test = signed_rank if design == "paired" else rank_sum
+            result = test(ours, theirs, True, alpha) if len(labels) >= 2 else None
+            row[f"{design}_trials"] = len(labels)
+            row[f"{design}_mean"] = float(difference.mean()) if len(labels) else None
+            row[f"{design}_sd"] = float(difference.std(ddof=1)) if len(labels) > 1 else None
+            row[f"{design}_p"] = None if result is None else result["p_value"]
+        rows.append(row)
+    return rows
+
+
+def _number(value: float | None, digits: int = 4) -> str:
+    return "–" if value is None else f"{value:.{digits}f}"
+
+
+def markdown(rows: list[dict], trials: int, alpha: float = ALPHA) -> str:
+    """The table of one trial count, with the significant environments counted."""
+    lines = [
+        f"{trials} trials | paired SD | unpaired SD | paired p (signed-rank) "
+        "| unpaired p (rank-sum) | paired mean | unpaired mean",
+        "---|---:|---:|---:|---:|---:|---:",
+    ]
+    for r in rows:
+        lines.append(
+            f"{r['env']} ({r['paired_trials']}/{r['unpaired_trials']}) "
+            f"| {_number(r['paired_sd'])} | {_number(r['unpaired_sd'])} "
+            f"| {_number(r['paired_p'], 3)} | {_number(r['unpaired_p'], 3)} "
+            f"| {_number(r['paired_mean'])} | {_number(r['unpaired_mean'])}"
+        )
+
+    def significant(design: str) -> int:
+        return sum(r[f"{design}_p"] is not None and r[f"{design}_p"] < alpha for r in rows)
+
+    lines.append(
+        f"significant (p < {alpha}) | | | {significant('paired')} of {len(rows)} "
+        f"| {significant('unpaired')} of {len(rows)} | |"
+    )
+    return "\n".join(lines) + "\n"
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("paired", type=Path, help="a paired study's folder")
+    parser.add_argument("unpaired", type=Path, help="an unpaired study's folder")
+    parser.add_argument("--trials", type=int, nargs="+", default=[5, 10])
+    parser.add_argument("--reference", default="omopso")
+    parser.add_argument("--other", default="omopso-plus")
+    parser.add_argument("--returns", choices=("held-out", "training"), default="held-out")
+    args = parser.parse_args(argv)
+    try:
+        values = final_hv({"paired": args.paired, "unpaired": args.unpaired}, args.returns)
+    except UserError as error:
+        print(f"pairing_power: error: {error}", file=sys.stderr)
+        return 2
+    print(
+        f"HV of {args.reference} minus HV of {args.other}, {args.returns} returns "
+        "(env (paired trials/unpaired trials)):\n"
+    )
+    for trials in args.trials:
+        print(markdown(power_rows(values, args.reference, args.other, trials), trials))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
