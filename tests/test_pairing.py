@@ -15,16 +15,18 @@ from pathlib import Path
 import moocore
 import numpy as np
 import pytest
+from pymoo.core.algorithm import Algorithm
 from serial_executor import SerialExecutor
 from test_study import _group_gone, _runs, _start, _wait_for_runs, assert_same_runs
 
 from omopso_rl import problem as problem_module
 from omopso_rl import study as study_module
+from omopso_rl.algorithms.registry import make_algorithm
 from omopso_rl.cli import main
 from omopso_rl.errors import UserError
 from omopso_rl.executors import LocalExecutor
 from omopso_rl.heldout import add_held_out, reset_seeds, training_reset_seeds
-from omopso_rl.pairing import initial_population, trial_seed
+from omopso_rl.pairing import initial_population, start_from, trial_seed
 from omopso_rl.runfolder import load_run
 from omopso_rl.runner import RunSpec, run
 from omopso_rl.seeding import call_seed, derive_seed, evaluation_seed
@@ -186,6 +188,17 @@ def test_generation_zero_is_shared_on_a_test_problem_and_later_generations_diffe
     assert not np.array_equal(
         initial_population(other.trial_seed, 6, problem.xl, problem.xu), expected
     )
+
+
+def test_an_algorithm_that_samples_no_bounds_keeps_its_own_start():
+    # pymoo's bare Algorithm stands for one whose start is no sample of the bounds (a mean and
+    # a step size): without a start_from hook nothing is handed to it
+    X = initial_population(1, 4, np.zeros(3), np.ones(3))
+    assert not start_from(Algorithm(), X)
+    assert X.shape == (4, 3) and np.all((X >= 0) & (X < 1))
+    algorithm = make_algorithm("omopso", 4, 2)
+    assert start_from(algorithm, X)
+    np.testing.assert_array_equal(algorithm.initial_positions, X)
 
 
 def test_a_paired_mujoco_trial_shares_policies_episodes_and_held_out_episodes(monkeypatch):
