@@ -10,6 +10,7 @@ accepted shows as exit code 0 in seconds instead of a long run.
 from __future__ import annotations
 
 import argparse
+import json
 import random
 import textwrap
 from pathlib import Path
@@ -17,6 +18,7 @@ from pathlib import Path
 import pytest
 
 from omopso_rl.cli import build_parser, main
+from omopso_rl.envs import missing_packages
 from omopso_rl.errors import UserError
 from omopso_rl.study import load_study
 
@@ -25,8 +27,11 @@ WRONG = ["abc", ""]
 BY_TYPE = {
     "positive_int": [*WRONG, "-1", "0", "1.5", "nan", "inf", "1e3"],
     "non_negative_int": [*WRONG, "-1", "1.5", "nan", "inf"],
-    "int_tuple": [*WRONG, "0", "-1", "4,,x", "1.5", "100000,100000"],
-    "float_pair": [*WRONG, "1", "-inf,inf", "nan,1", "2,1", "1,1", "1e999,1e999", "a,b"],
+    "int_tuple": [*WRONG, "0", "-1", "4,,x", "4,,4", "4,", ",4", "1.5", "100000,100000"],
+    "float_pair": [
+        *[*WRONG, "1", "-inf,inf", "nan,1", "2,1", "1,1", "1e999,1e999", "a,b", "-1,,1"],
+        "-1e308,1e308",
+    ],
     "unit_float": [*WRONG, "-1", "1.5", "nan", "inf", "-inf"],
     "open_unit_float": [*WRONG, "0", "1", "-1", "nan", "inf"],
     "key_value": [*WRONG, "=1", "c1=abc", "c1=NaN", "c1=-1", "c1=[1,2,3]", "bogus=1", "c1=1e999"],
@@ -35,15 +40,23 @@ BY_TYPE = {
     "frame_size": [*WRONG, "320", "axb", "0x0", "1x1", "320x", "99999x99999", "9" * 30 + "x2"],
 }
 HUGE = "9" * 30
+# Environments that omopso-rl envs lists but whose optional packages this machine lacks.
+UNINSTALLED = [
+    env_id
+    for env_id in ("mo-lunar-lander-v3", "mo-supermario-v0", "mo-highway-v0")
+    if missing_packages(env_id)[0]
+]
 # Options where a huge number is a valid (if pointless) choice: capped, or a cap beyond the limit.
 HUGE_IS_VALID = {"workers", "max_episode_steps"}
 BY_DEST = {
-    "env": ["", "nope", "mo-swimmer", "../x"],
+    "env": ["", "nope", "mo-swimmer", "../x", *UNINSTALLED],
     "algorithm": ["", "nope", "NSGA2"],
     "activation": ["", "nope", "TANH"],
     "address": ["x:1", ""],  # with the local executor
     "out": ["", "{file}/sub"],
-    "policies": ["", "abc", "-1", "99", "1,,x", "knees"],
+    "policies": ["", "abc", "-1", "99", "1,,x", "0,,1", "0,", "knees"],
+    "envs": ["mo-swimmer-v5,", *UNINSTALLED],
+    "algorithms": ["nsga2,,moead"],
 }
 OUT_BY_COMMAND = {
     "run": ["{file}", "{foreign}"],
@@ -269,6 +282,8 @@ TOKENS = [
     "[1, 2, 3]",
     "{}",
     "9999999999999999",
+    "100000000",
+    "1099511627776",
     "1.5",
     '"mo-nothing-v0"',
     '["nsga2", "nsga2"]',
@@ -365,3 +380,72 @@ def test_mutated_sensitivity_files_load_or_fail_in_one_line(tmp_path, capsys):
         for job in sensitivity.jobs()[:3]:
             sensitivity.spec(job).check_settings()
     assert valid > 10 and errors > 50  # both outcomes were exercised
+
+
+# --------------------------------------------------------------------------------------------
+# The run folder that render reads
+
+JSON_VALUES = [None, True, -1, 0, 1.5, 10**30, "x", "", [], {}, [1, 2], "mo-hopper-v5", "zdt1"]
+
+
+def mutate_run_folder(folder: Path, rng: random.Random) -> None:
+    """One to three random edits of ``folder``'s config.json and front.csv: values replaced,
+    keys removed, the text cut short, a row of the front edited, raw bytes inserted."""
+    config_path, front_path = folder / "config.json", folder / "front.csv"
+    for _ in range(rng.randint(1, 3)):
+        kind = rng.randrange(6)
+        config = json.loads(config_path.read_text())
+        keys = list(config)
+        if kind == 0:
+            config[rng.choice(keys)] = rng.choice(JSON_VALUES)
+            config_path.write_text(json.dumps(config))
+        elif kind == 1:
+            del config[rng.choice(keys)]
+            config_path.write_text(json.dumps(config))
+        elif kind == 2 and isinstance(config.get("policy"), dict):
+            policy = config["policy"]
+            policy[rng.choice(list(policy))] = rng.choice(JSON_VALUES)
+            config_path.write_text(json.dumps(config))
+        elif kind == 3:
+            lines = front_path.read_text().splitlines()
+            i = rng.randrange(len(lines))
+            lines[i] = rng.choice(["", "x,y", "1e999,0", "nan,nan", lines[i] + ",1", "1"])
+            front_path.write_text("\n".join(lines) + "\n")
+        elif kind == 4:
+            text = config_path.read_bytes()
+            config_path.write_bytes(text[: rng.randrange(len(text) + 1)])
+            return  # no longer JSON: later edits would not parse it
+        else:
+            text = config_path.read_bytes()
+            at = rng.randrange(len(text) + 1)
+            config_path.write_bytes(
+                text[:at] + bytes(rng.randrange(256) for _ in range(3)) + text[at:]
+            )
+            return
+
+
+def test_mutated_run_folders_render_or_fail_in_one_line(paths, tmp_path, capsys):
+    import shutil
+
+    rng = random.Random(2026)
+    rendered = errors = 0
+    for k in range(60):
+        folder = tmp_path / f"run{k}"
+        shutil.copytree(paths["run"], folder)
+        mutate_run_folder(folder, rng)
+        out = tmp_path / f"videos{k}"
+        argv = ["render", str(folder), "--out", str(out), "--quiet", "--size", "16x12"]
+        try:
+            code = main([*argv, "--max-episode-steps", "2", "--fps", "5"])
+        except SystemExit as exit_:
+            code = exit_.code
+        err = capsys.readouterr().err
+        assert "Traceback" not in err, (k, err)
+        if code == 0:
+            rendered += 1
+            assert (out / "index.json").is_file()
+            continue
+        assert code == 2 and len(err.strip().splitlines()) == 1, (k, code, err)
+        assert not out.exists()
+        errors += 1
+    assert rendered >= 3 and errors > 20  # both outcomes were exercised

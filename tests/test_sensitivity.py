@@ -257,13 +257,26 @@ def test_outputs_of_a_finished_analysis(small_reference):
     assert "mu_sigma_zdt1.png" in page and "OMOPSO-RL+" in page
 
 
+def _analysis_files(folder: Path) -> dict[str, bytes]:
+    """Every file of an analysis folder but its runs, by relative path."""
+    return {
+        str(p.relative_to(folder)): p.read_bytes()
+        for p in sorted(folder.rglob("*"))
+        if p.is_file() and p.relative_to(folder).parts[0] != "runs"
+    }
+
+
 def test_a_finished_analysis_runs_nothing_and_gives_the_same_indices(small_reference):
-    before = (small_reference / "sensitivity.csv").read_text()
+    before = _analysis_files(small_reference)
+    assert {"sensitivity.csv", "index.html", "figures/bars_zdt1.svg"} <= set(before)
     executor = SerialExecutor()
     sensitivity = load(write(small_reference.parent, SMALL))
     result = run_sensitivity(sensitivity, small_reference, executor=executor, quiet=True)
     assert executor.calls == 0 and result.already_done == result.total
-    assert (small_reference / "sensitivity.csv").read_text() == before
+    # rewritten identically, figures included (SVGs carry no date and no random ids)
+    after = _analysis_files(small_reference)
+    assert sorted(after) == sorted(before)
+    assert [name for name in before if after[name] != before[name]] == []
 
 
 def test_sobol_indices_are_salibs_on_the_responses_of_the_design(tmp_path):

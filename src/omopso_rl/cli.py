@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from importlib import import_module
 
 from . import __version__
+from .commands.common import stop_on_sigterm
 from .errors import UserError
 
 COMMANDS = (
@@ -51,13 +53,17 @@ def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        return int(args.handler(args) or 0)
+        # SIGTERM stops every command as Ctrl-C does: workers are ended, finished runs stay
+        return int(stop_on_sigterm(lambda: args.handler(args)) or 0)
     except UserError as error:
         print(f"omopso-rl: error: {error}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("omopso-rl: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # the reader of stdout is gone (| head): nothing more to say
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
     except MemoryError:
         print(
             "omopso-rl: error: out of memory; use a smaller population, network or fewer "

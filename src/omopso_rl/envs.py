@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import contextlib
+import importlib.util
 import io
 import warnings
 from functools import lru_cache
@@ -51,12 +52,44 @@ PAPER_ENVIRONMENTS: tuple[str, ...] = (
 )
 
 
+# MO-Gymnasium's environments that need an optional package: the sub-package of
+# ``mo_gymnasium.envs`` of their entry point -> (modules they import, MO-Gymnasium's extra).
+OPTIONAL_PACKAGES: dict[str, tuple[tuple[str, ...], str]] = {
+    "lunar_lander": (("Box2D",), "box2d"),
+    "mario": (("nes_py", "gym_super_mario_bros"), "mario"),
+    "highway": (("highway_env",), "highway"),
+    "minecart": (("scipy",), "minecart"),
+}
+
+
+def missing_packages(env_id: str) -> tuple[list[str], str | None]:
+    """The modules that the registered ``env_id`` needs and this machine lacks, and the
+    MO-Gymnasium extra that installs them (``[], None`` when nothing is missing)."""
+    entry_point = str(gym.registry[env_id].entry_point)
+    parts = entry_point.split(":")[0].split(".")
+    if parts[:2] != ["mo_gymnasium", "envs"] or len(parts) < 3:
+        return [], None
+    modules, extra = OPTIONAL_PACKAGES.get(parts[2], ((), None))
+    missing = [m for m in modules if importlib.util.find_spec(m) is None]
+    return missing, extra if missing else None
+
+
+def install_hint(extra: str) -> str:
+    return f"pip install 'mo-gymnasium[{extra}]'"
+
+
 def check_env_id(env_id: str) -> None:
-    """Raise a one-line UserError unless ``env_id`` is a registered MO-Gymnasium id."""
+    """Raise a one-line UserError unless ``env_id`` is a registered MO-Gymnasium id whose
+    optional packages are installed."""
     if env_id not in gym.registry:
         close = [k for k in gym.registry if env_id.split("-v")[0] in k][:5]
         hint = f" (did you mean: {', '.join(close)}?)" if close else ""
         raise UserError(f"unknown environment id {env_id!r}{hint}")
+    missing, extra = missing_packages(env_id)
+    if missing:
+        raise UserError(
+            f"{env_id} needs {' and '.join(missing)}, not installed here: {install_hint(extra)}"
+        )
 
 
 def make_env(env_id: str, max_episode_steps: int | None = None, **kwargs) -> gym.Env:
@@ -64,7 +97,12 @@ def make_env(env_id: str, max_episode_steps: int | None = None, **kwargs) -> gym
     check_env_id(env_id)
     with warnings.catch_warnings(), contextlib.redirect_stderr(io.StringIO()):
         warnings.simplefilter("ignore")
-        env = gym.make(env_id, disable_env_checker=True, **kwargs)
+        try:
+            env = gym.make(env_id, disable_env_checker=True, **kwargs)
+        except (ImportError, gym.error.DependencyNotInstalled) as error:
+            # a package the table above does not know of (or a broken installation)
+            reason = " ".join(str(error).split()) or type(error).__name__
+            raise UserError(f"{env_id} needs a package that cannot be imported: {reason}") from None
         if max_episode_steps is not None:
             limit = env.spec.max_episode_steps
             if limit is None or max_episode_steps < limit:

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import os
 import signal
+import socket
 import threading
 import traceback
 from collections import deque
@@ -38,6 +39,8 @@ _SINGLE_THREAD = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
 MAX_RETRIES = 2
 # Seconds between the driver's looks at progress reports while jobs run.
 POLL_SECONDS = 0.5
+# Seconds to wait for a Ray cluster's address to answer before giving up.
+CONNECT_TIMEOUT = 5.0
 
 
 @dataclass(frozen=True)
@@ -275,6 +278,28 @@ def _ray():
     return ray
 
 
+def check_reachable(address: str, timeout: float = CONNECT_TIMEOUT) -> None:
+    """Raise a one-line UserError unless something answers at the Ray address ``address``
+    (``HOST:PORT`` or ``ray://HOST:PORT``) within ``timeout`` seconds.
+
+    ``ray.init`` retries an address where nothing listens for minutes, printing Ray's own log
+    lines; this look comes first. ``auto`` and ``local`` are left to Ray.
+    """
+    if address in ("auto", "local"):
+        return
+    host, sep, port = address.split("://", 1)[-1].rpartition(":")
+    if not sep or not host or not port.isdigit():
+        raise UserError(f"a Ray address is HOST:PORT, ray://HOST:PORT or auto, not {address!r}")
+    try:
+        socket.create_connection((host.strip("[]"), int(port)), timeout=timeout).close()
+    except (OSError, OverflowError, ValueError) as error:
+        reason = getattr(error, "strerror", None) or str(error) or type(error).__name__
+        raise UserError(
+            f"cannot reach the Ray cluster at {address} ({reason}, within {timeout:g} s); "
+            "start it (ray start --head) or check the address"
+        ) from None
+
+
 class RayExecutor:
     """Each job a Ray task on a local instance (``address=None``) or an existing cluster."""
 
@@ -285,6 +310,7 @@ class RayExecutor:
         workers: int | None = None,
         address: str | None = None,
         max_retries: int = MAX_RETRIES,
+        connect_timeout: float = CONNECT_TIMEOUT,
     ) -> None:
         self.ray = _ray()
         self.address = address
@@ -294,6 +320,8 @@ class RayExecutor:
             options = {"include_dashboard": False, "log_to_driver": False}
             if address is None:
                 options["num_cpus"] = int(workers or os.cpu_count() or 1)
+            else:
+                check_reachable(address, connect_timeout)
             try:
                 self.ray.init(address=address, **options)
             except ConnectionError as error:

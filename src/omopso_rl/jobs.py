@@ -28,6 +28,7 @@ import os
 import shutil
 import socket
 import time
+import traceback
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -247,6 +248,24 @@ def open_folder(
     )
 
 
+def amend_identity(out: Path, marker: str, values: dict, by: str) -> bool:
+    """Set ``values`` in the identity stored in ``out/marker`` once what the folder holds has
+    changed to them (e.g. its runs' held-out returns re-evaluated over other episodes); each
+    change is listed under ``amended``, with what did it. Whether anything changed."""
+    path = Path(out) / marker
+    stored = json.loads(path.read_text())
+    identity = stored["identity"]
+    changed = {k: [identity.get(k), v] for k, v in values.items() if identity.get(k) != v}
+    if not changed:
+        return False
+    identity.update(values)
+    stored.setdefault("amended", []).append(
+        changed | {"by": by, "at": time.strftime("%Y-%m-%dT%H:%M:%S%z")}
+    )
+    write_json(path, stored)
+    return True
+
+
 def remove_partial_runs(out: Path) -> list[Path]:
     """Delete the leftovers of runs cut off while being written; return what was removed."""
     runs = Path(out) / "runs"
@@ -378,6 +397,27 @@ def execute(item: tuple[Job, RunSpec]) -> RunRecord:
     return run_spec(item[1], progress=report_progress)
 
 
+def _write_outcome(
+    job: Job, record: RunRecord, out: Path, annotate: Callable[[Job, RunRecord], None] | None
+) -> JobFailure | None:
+    """Annotate and write the run folder of ``job``; an error of this one record (a value that
+    cannot be written, say) is its job's failure, never the driver's. A folder that cannot be
+    written at all (a UserError: disk full, no permission) stops everything, as documented."""
+    try:
+        if annotate is not None:
+            annotate(job, record)
+        write_run(job.folder(out), record)
+    except UserError:
+        raise
+    except Exception as error:
+        message = f"{type(error).__name__}: {error}".splitlines()[0]
+        return JobFailure(
+            error=f"its run folder cannot be written: {message}",
+            traceback=traceback.format_exc(),
+        )
+    return None
+
+
 @dataclass
 class JobsResult:
     """What one invocation did."""
@@ -444,14 +484,17 @@ def run_jobs(
                     progress.finished(job, outcome)
                     write_failures(failures, out)
                     continue
-                if annotate is not None:
-                    annotate(job, outcome)
                 if not (out / marker).is_file():
                     raise UserError(
                         f"{out / marker} is gone: the folder was removed or replaced while "
                         "this process ran; stopping without writing more into it"
                     )
-                write_run(job.folder(out), outcome)
+                failure = _write_outcome(job, outcome, out, annotate)
+                if failure is not None:
+                    failures.append((job, failure))
+                    progress.finished(job, failure)
+                    write_failures(failures, out)
+                    continue
                 completed.append(job)
                 progress.finished(job, None)
                 for warning in outcome.config.get("warnings", []):

@@ -21,6 +21,7 @@ from matplotlib.ticker import MaxNLocator  # noqa: E402
 from .algorithms.registry import ALGORITHMS  # noqa: E402
 
 FIGURE_FORMATS: tuple[str, ...] = ("png", "svg")
+SVG_HASH_SALT = "omopso-rl"
 
 # Display names of the algorithms, in the registry's order.
 ALGORITHM_NAMES: dict[str, str] = {name: entry[0] for name, entry in ALGORITHMS.items()}
@@ -79,7 +80,13 @@ def save_figure(fig: Figure, path: str | Path) -> list[Path]:
         targets = [path.with_name(f"{path.name}.{fmt}") for fmt in FIGURE_FORMATS]
     try:
         for target in targets:
-            fig.savefig(target, dpi=120, bbox_inches="tight")
+            if target.suffix.lower() == ".svg":
+                # the same figure gives the same bytes: no date, and clip-path ids hashed
+                # from a fixed salt instead of a random one
+                with plt.rc_context({"svg.hashsalt": SVG_HASH_SALT}):
+                    fig.savefig(target, dpi=120, bbox_inches="tight", metadata={"Date": None})
+            else:
+                fig.savefig(target, dpi=120, bbox_inches="tight")
     finally:
         plt.close(fig)
     return targets

@@ -27,6 +27,7 @@ alternatives.
 
 from __future__ import annotations
 
+import math
 from dataclasses import asdict, dataclass
 from functools import cached_property
 
@@ -123,11 +124,18 @@ class PolicySpec:
         )
 
     def to_dict(self) -> dict:
-        """The fields; the optional ones only where they differ from the paper's policy."""
+        """The fields; the optional ones only where they differ from the paper's policy.
+
+        Strict JSON holds it: an unbounded action component (``Box(0, inf)``) is written as
+        the text ``"inf"`` or ``"-inf"``, which :meth:`from_dict` reads back as the number.
+        """
         data = asdict(self)
         for key in OPTIONAL_FIELDS:
             if data[key] == getattr(PolicySpec, key):
                 del data[key]
+        for key in ("action_low", "action_high"):
+            if not all(math.isfinite(v) for v in data[key]):
+                data[key] = [v if math.isfinite(v) else str(v) for v in data[key]]
         return data
 
     @classmethod

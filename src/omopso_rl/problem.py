@@ -17,9 +17,14 @@ from .evaluation import DEFAULT_ENGINE, EvaluationSettings, evaluate
 from .policies import PolicySpec
 from .seeding import call_seed
 
+# The largest magnitude of a weight bound: sums and differences of weights (velocities,
+# mutation steps) stay finite far beyond it.
+MAX_BOUND = 1e100
+
 
 def check_bounds(bounds) -> tuple[float, float]:
-    """``bounds`` as two finite floats ``low < high``, or a one-line UserError."""
+    """``bounds`` as two finite floats ``low < high`` within ``±MAX_BOUND``, or a one-line
+    UserError."""
     try:
         low, high = bounds
     except (TypeError, ValueError):
@@ -31,6 +36,11 @@ def check_bounds(bounds) -> tuple[float, float]:
         raise UserError(f"bounds must be finite, got {list(bounds)!r}")
     if not low < high:
         raise UserError(f"bounds must satisfy low < high, got {list(bounds)!r}")
+    if max(abs(low), abs(high)) > MAX_BOUND:
+        raise UserError(
+            f"bounds must lie within ±{MAX_BOUND:g} (the search's differences of weights "
+            f"overflow beyond), got {list(bounds)!r}"
+        )
     return float(low), float(high)
 
 

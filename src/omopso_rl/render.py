@@ -16,6 +16,7 @@ import importlib
 import json
 import math
 import os
+import platform
 import re
 import sys
 from collections.abc import Callable
@@ -52,37 +53,68 @@ def _no_opengl(backend: str, reason: str) -> UserError:
 
 
 _SET_ASIDE: dict[str, str] = {}
+# The values of MUJOCO_GL that MuJoCo accepts here (it refuses to import with any other): the
+# OpenGL backends of this system, and words that switch its choice on or off.
+_GL_BACKENDS = {"Linux": ("egl", "osmesa", "glx"), "Windows": ("wgl",), "Darwin": ("cgl",)}.get(
+    platform.system(), ()
+) + ("glfw",)
+_MUJOCO_GL_VALUES = (
+    _GL_BACKENDS
+    + ("", "enable", "enabled", "on", "true", "1")
+    + (
+        "disable",
+        "disabled",
+        "off",
+        "false",
+        "0",
+    )
+)
+
+
+def _requested_gl() -> str:
+    """``MUJOCO_GL`` as MuJoCo reads it, including a value set aside at import."""
+    requested = os.environ.get("MUJOCO_GL") or _SET_ASIDE.get("MUJOCO_GL", "")
+    return requested.strip().lower()
 
 
 def set_aside_missing_gl() -> None:
-    """Before MuJoCo is imported: drop a ``MUJOCO_GL`` whose library is missing.
+    """Before MuJoCo is imported: drop a ``MUJOCO_GL`` that would make its import fail.
 
-    MuJoCo fails to import when ``MUJOCO_GL`` names a headless OpenGL that cannot be loaded;
-    setting it aside keeps every other command working, and ``render`` still reports it.
+    MuJoCo refuses to import when ``MUJOCO_GL`` is a value it does not know, or names a
+    headless OpenGL that cannot be loaded; only drawing needs it, so setting it aside keeps
+    every other command working, and ``render`` reports it in one line.
     """
     backend = os.environ.get("MUJOCO_GL", "").strip().lower()
-    if backend in HEADLESS_GL and "mujoco" not in sys.modules:
-        if ctypes.util.find_library(HEADLESS_GL[backend][0]) is None:
-            _SET_ASIDE["MUJOCO_GL"] = os.environ.pop("MUJOCO_GL")
+    if "mujoco" in sys.modules or "MUJOCO_GL" not in os.environ:
+        return
+    unknown = backend not in _MUJOCO_GL_VALUES
+    missing = backend in HEADLESS_GL and ctypes.util.find_library(HEADLESS_GL[backend][0]) is None
+    if unknown or missing:
+        _SET_ASIDE["MUJOCO_GL"] = os.environ.pop("MUJOCO_GL")
 
 
 def use_headless_gl() -> str:
     """Point MuJoCo's renderer at a headless OpenGL (``MUJOCO_GL``, default ``egl``).
 
     Returns the backend's name. Raises a one-line UserError naming the system package when its
-    library is missing. Other values of ``MUJOCO_GL`` (``glfw``, ``glx``) are left to MuJoCo.
+    library is missing, or the values MuJoCo accepts when ``MUJOCO_GL`` is none of them. Other
+    values (``glfw``, ``glx``) are left to MuJoCo.
     """
-    requested = os.environ.get("MUJOCO_GL") or _SET_ASIDE.get("MUJOCO_GL", "")
-    backend = requested.strip().lower() or "egl"
+    backend = _requested_gl() or "egl"
+    if backend not in _MUJOCO_GL_VALUES:
+        raise UserError(
+            f"MUJOCO_GL={backend} is not a value MuJoCo accepts; unset it (egl is the default) "
+            f"or choose one of {', '.join(_GL_BACKENDS)}"
+        )
     if backend not in HEADLESS_GL:
         return backend
     library = HEADLESS_GL[backend][0]
     if ctypes.util.find_library(library) is None:
         raise _no_opengl(backend, f"lib{library} not found")
-    platform = os.environ.setdefault("PYOPENGL_PLATFORM", backend)
-    if platform.lower() != backend:
+    pyopengl = os.environ.setdefault("PYOPENGL_PLATFORM", backend)
+    if pyopengl.lower() != backend:
         raise UserError(
-            f"PYOPENGL_PLATFORM={platform} does not match MUJOCO_GL={backend}; unset one of them"
+            f"PYOPENGL_PLATFORM={pyopengl} does not match MUJOCO_GL={backend}; unset one of them"
         )
     os.environ["MUJOCO_GL"] = backend
     # MuJoCo picks its OpenGL backend from MUJOCO_GL when it is first imported; choose again.
@@ -210,8 +242,11 @@ def select_policies(front: np.ndarray, which: str) -> list[int]:
         return [knee_index(front)]
     if which == "all":
         return list(range(n))
+    items = [item.split() for item in which.split(",")]  # "0,3,5" or "0 3 5"
     try:
-        indices = [int(v) for v in re.split(r"[,\s]+", which.strip()) if v]
+        if not all(items):  # an empty item: "0,,3", a stray comma
+            raise ValueError(which)
+        indices = [int(v) for item in items for v in item]
     except ValueError:
         raise UserError(
             f"--policies must be extremes, knee, all or indices such as 0,3,5, not {which!r}"
@@ -394,10 +429,11 @@ def render_run(
     """
     from .envs import make_env
     from .policies import PolicySpec
-    from .runfolder import load_run
+    from .runfolder import load_run, require_policies
 
     rendering = rendering or Rendering()
     record = load_run(run_dir)
+    require_policies(record, "render")
     if isinstance(policies, str):
         indices = select_policies(record.front, policies)
     else:

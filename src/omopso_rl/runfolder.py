@@ -330,6 +330,17 @@ def load_run(path: str | Path) -> RunRecord:
     )
 
 
+def require_policies(record: RunRecord, command: str) -> None:
+    """Raise a one-line UserError if ``record`` is a run on a test problem (decision vectors,
+    no policies): ``command`` replays policies in an environment."""
+    if record.policy is None:
+        raise UserError(
+            f"{record.path} is a run on the test problem {record.env_id}: it holds decision "
+            f"vectors, not policies, so there is nothing for {command} to replay (its "
+            "front.csv holds the exact objectives)"
+        )
+
+
 def _is_int(value) -> bool:
     return isinstance(value, int) and not isinstance(value, bool)
 

@@ -6,6 +6,7 @@ import argparse
 import math
 import signal
 import sys
+import threading
 from collections.abc import Callable
 from pathlib import Path
 from typing import TypeVar
@@ -41,10 +42,20 @@ def _int(text: str) -> int:
         raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
 
 
+def comma_items(text: str, what: str) -> list[str]:
+    """The items of a comma-separated list, stripped; an empty item (``"4,,4"``, a leading or
+    trailing comma) is refused rather than dropped."""
+    items = [item.strip() for item in text.split(",")]
+    if not text.strip() or "" in items:
+        raise argparse.ArgumentTypeError(f"expected comma-separated {what}, got {text!r}")
+    return items
+
+
 def int_tuple(text: str) -> tuple[int, ...]:
     """``"4,4,4"`` -> ``(4, 4, 4)``."""
+    items = comma_items(text, "integers")
     try:
-        values = tuple(int(v) for v in text.split(",") if v.strip())
+        values = tuple(int(v) for v in items)
     except ValueError:
         raise argparse.ArgumentTypeError(
             f"expected comma-separated integers, got {text!r}"
@@ -154,6 +165,8 @@ def _raise_interrupt(signum, frame) -> None:
 def stop_on_sigterm(work: Callable[[], T]) -> T:
     """``work()`` with SIGTERM stopping it as Ctrl-C does: workers are terminated, finished runs
     stay."""
+    if threading.current_thread() is not threading.main_thread():
+        return work()  # signal handlers belong to the main thread
     previous = signal.signal(signal.SIGTERM, _raise_interrupt)
     try:
         return work()

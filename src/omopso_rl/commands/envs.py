@@ -10,7 +10,8 @@ def add_parser(subparsers) -> None:
         "envs",
         help="list the MO-Gymnasium environment ids",
         description="Print every registered MO-Gymnasium environment id, one per line; the "
-        "paper's seven MuJoCo environments are marked with *.",
+        "paper's seven MuJoCo environments are marked with *, and those whose optional "
+        "packages are not installed here with the command that installs them.",
     )
     parser.set_defaults(handler=run)
 
@@ -30,8 +31,12 @@ def environment_ids() -> list[str]:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..envs import PAPER_ENVIRONMENTS
+    from ..envs import PAPER_ENVIRONMENTS, install_hint, missing_packages
 
     for env_id in environment_ids():
-        print(f"{env_id} *" if env_id in PAPER_ENVIRONMENTS else env_id)
+        missing, extra = missing_packages(env_id)
+        if missing:
+            print(f"{env_id} (not installed: {install_hint(extra)})")
+        else:
+            print(f"{env_id} *" if env_id in PAPER_ENVIRONMENTS else env_id)
     return 0

@@ -62,13 +62,14 @@ def run(args: argparse.Namespace) -> int:
     from ..outputs import EVALUATION_CSV, check_output, write_text_atomic
     from ..policies import PolicySpec
     from ..resources import cap_workers, check_memory
-    from ..runfolder import load_run
+    from ..runfolder import load_run, require_policies
     from ..runner import RunSpec
 
     if args.seed >= 2**63:
         raise UserError(f"--seed must lie in [0, 2**63), got {args.seed}")
     out = check_output(args.out, EVALUATION_CSV, args.force) if args.out is not None else None
     record = load_run(args.run_dir)
+    require_policies(record, "evaluate")
     check_env_id(record.env_id)
     observation_space, action_space, _ = describe(record.env_id)
     expected = PolicySpec.from_spaces(

@@ -48,7 +48,7 @@ def run(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from ..errors import UserError
-    from ..jobs import FolderLock
+    from ..jobs import FolderLock, amend_identity
     from ..resources import cap_workers, check_memory
     from ..runfolder import find_runs, load_run
     from ..runner import RunSpec
@@ -87,7 +87,12 @@ def run(args: argparse.Namespace) -> int:
     if lock is not None:
         lock.acquire()
     try:
-        return _add(args, root, folders, workers)
+        code = _add(args, root, folders, workers)
+        if lock is not None and code == 0:
+            # every run of the study now holds held-out returns over --episodes episodes:
+            # so does its identity, and runs added later by the study get the same
+            amend_identity(root, STUDY_FILE, {"held_out_episodes": args.episodes}, "held-out")
+        return code
     finally:
         if lock is not None:
             lock.release()

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from .common import positive_int, report_failures, stop_on_sigterm
+from .common import positive_int, report_failures
 
 
 def add_parser(subparsers) -> None:
@@ -43,10 +43,12 @@ def run(args: argparse.Namespace) -> int:
 
     overrides = {"workers": args.workers, "executor": args.executor, "address": args.address}
     sensitivity = load(args.sensitivity_file, overrides)
+    if sensitivity.address is not None:  # before the folder is opened: nothing is written
+        from ..executors import check_reachable
+
+        check_reachable(sensitivity.address)
     out = Path(args.out)
-    result = stop_on_sigterm(
-        lambda: run_sensitivity(sensitivity, out, source=args.sensitivity_file, quiet=args.quiet)
-    )
+    result = run_sensitivity(sensitivity, out, source=args.sensitivity_file, quiet=args.quiet)
     done = result.already_done + len(result.completed)
     print(
         f"sensitivity {out}: {done} of {result.total} runs done ({len(result.completed)} now), "

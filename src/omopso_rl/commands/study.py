@@ -4,14 +4,11 @@ from __future__ import annotations
 
 import argparse
 
-from .common import non_negative_int, positive_int, report_failures, stop_on_sigterm
+from .common import comma_items, non_negative_int, positive_int, report_failures
 
 
 def _names(text: str) -> list[str]:
-    names = [name.strip() for name in text.split(",") if name.strip()]
-    if not names:
-        raise argparse.ArgumentTypeError(f"expected comma-separated names, got {text!r}")
-    return names
+    return comma_items(text, "names")
 
 
 def add_parser(subparsers) -> None:
@@ -110,10 +107,12 @@ def run(args: argparse.Namespace) -> int:
         "address": args.address,
     }
     study = load_study(args.study_file, overrides)
+    if study.address is not None:  # before the folder is opened: nothing is written
+        from ..executors import check_reachable
+
+        check_reachable(study.address)
     out = Path(args.out)
-    result = stop_on_sigterm(
-        lambda: run_study(study, out, source=args.study_file, quiet=args.quiet)
-    )
+    result = run_study(study, out, source=args.study_file, quiet=args.quiet)
     if not result.completed and not result.failures:
         print(f"study {out} is complete: {result.total} runs, nothing to do")
     else:

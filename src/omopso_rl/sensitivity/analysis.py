@@ -20,12 +20,14 @@
 
 from __future__ import annotations
 
+import math
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
+from ..errors import UserError
 from ..indicators import bounded_hypervolume, igd_plus, non_dominated, reference_front
 from ..runfolder import load_run
 from ..seeding import derive_seed
@@ -38,6 +40,48 @@ RESAMPLES = 1000
 SALIB_MORRIS = ("mu_star", "mu_star_conf", "sigma", "mu")
 MORRIS_COLUMNS = (*SALIB_MORRIS, "noise_floor")
 SOBOL_COLUMNS = ("S1", "S1_conf", "ST", "ST_conf")
+
+
+# The largest design and the most jobs an analysis may have: each design point is a whole run
+# (per algorithm, problem and replicate), and the design is drawn and checked before any runs.
+MAX_DESIGN_POINTS = 20_000
+MAX_JOBS = 200_000
+
+
+def design_points(sensitivity: Sensitivity) -> int:
+    """Rows of the design, known before drawing it: ``(k + 1) · trajectories`` (Morris) or
+    ``(k + 2) · samples`` (Sobol', first and total order) for ``k`` parameters."""
+    k = len(sensitivity.parameters)
+    if sensitivity.method == "morris":
+        return (k + 1) * sensitivity.trajectories
+    return (k + 2) * sensitivity.samples
+
+
+def check_design_size(sensitivity: Sensitivity, source: str) -> None:
+    """Refuse, naming the file and the key, a design or a set of jobs too large to draw, check
+    and run (before anything is drawn)."""
+    k = len(sensitivity.parameters)
+    points = design_points(sensitivity)
+    key, per = (
+        ("trajectories", f"{k + 1} per trajectory")
+        if sensitivity.method == "morris"
+        else ("samples", f"{k + 2} per sample")
+    )
+    if points > MAX_DESIGN_POINTS:
+        raise UserError(
+            f"{source}: sensitivity.{key} = {getattr(sensitivity, key)} makes a design of "
+            f"{points:,} points ({per} for {k} parameters), more than the "
+            f"{MAX_DESIGN_POINTS:,} an analysis may have; use fewer {key}"
+        )
+    counts = (len(sensitivity.algorithms), len(sensitivity.problems), sensitivity.replicates)
+    jobs = points * math.prod(counts)
+    if jobs > MAX_JOBS:
+        raise UserError(
+            f"{source}: sensitivity.replicates = {sensitivity.replicates} makes {jobs:,} runs "
+            f"({points:,} design points × {counts[0]} algorithms × {counts[1]} problems × "
+            f"{counts[2]} replicates), more than the {MAX_JOBS:,} an analysis may have; use "
+            f"fewer replicates, problems or {key}"
+        )
 
 
 def draw_design(sensitivity: Sensitivity) -> np.ndarray:
