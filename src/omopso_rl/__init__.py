@@ -7,7 +7,7 @@ try:
 except PackageNotFoundError:  # running from a source tree without installation
     __version__ = "0.0.0"
 
-from .render import set_aside_missing_gl  # noqa: E402
+from .opengl import set_aside_missing_gl  # noqa: E402
 
 set_aside_missing_gl()  # before anything imports MuJoCo
 

@@ -248,22 +248,17 @@ def open_folder(
     )
 
 
-def amend_identity(out: Path, marker: str, values: dict, by: str) -> bool:
-    """Set ``values`` in the identity stored in ``out/marker`` once what the folder holds has
-    changed to them (e.g. its runs' held-out returns re-evaluated over other episodes); each
-    change is listed under ``amended``, with what did it. Whether anything changed."""
-    path = Path(out) / marker
-    stored = json.loads(path.read_text())
-    identity = stored["identity"]
-    changed = {k: [identity.get(k), v] for k, v in values.items() if identity.get(k) != v}
-    if not changed:
-        return False
-    identity.update(values)
-    stored.setdefault("amended", []).append(
-        changed | {"by": by, "at": time.strftime("%Y-%m-%dT%H:%M:%S%z")}
-    )
-    write_json(path, stored)
-    return True
+def amend_identity(out: Path, marker: str, values: dict, by: str) -> None:
+    """Set ``values`` in the identity of ``out/marker`` once the folder's runs hold them (e.g.
+    held-out returns over other episodes), the change listed under ``amended``."""
+    stored = json.loads((Path(out) / marker).read_text())
+    old = stored["identity"]
+    changed = {k: [old.get(k), v] for k, v in values.items() if old.get(k) != v}
+    if changed:
+        old.update(values)
+        at = time.strftime("%Y-%m-%dT%H:%M:%S%z")
+        stored.setdefault("amended", []).append(changed | {"by": by, "at": at})
+        write_json(Path(out) / marker, stored)
 
 
 def remove_partial_runs(out: Path) -> list[Path]:
@@ -400,9 +395,9 @@ def execute(item: tuple[Job, RunSpec]) -> RunRecord:
 def _write_outcome(
     job: Job, record: RunRecord, out: Path, annotate: Callable[[Job, RunRecord], None] | None
 ) -> JobFailure | None:
-    """Annotate and write the run folder of ``job``; an error of this one record (a value that
-    cannot be written, say) is its job's failure, never the driver's. A folder that cannot be
-    written at all (a UserError: disk full, no permission) stops everything, as documented."""
+    """Annotate and write the run folder of ``job``. An error of this record (a value strict
+    JSON cannot hold) is the job's failure, never the driver's; a folder that cannot be written
+    at all (a UserError: disk full, no permission) stops everything."""
     try:
         if annotate is not None:
             annotate(job, record)
@@ -411,10 +406,7 @@ def _write_outcome(
         raise
     except Exception as error:
         message = f"{type(error).__name__}: {error}".splitlines()[0]
-        return JobFailure(
-            error=f"its run folder cannot be written: {message}",
-            traceback=traceback.format_exc(),
-        )
+        return JobFailure(f"its run folder cannot be written: {message}", traceback.format_exc())
     return None
 
 

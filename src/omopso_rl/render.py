@@ -5,18 +5,14 @@ Episode ``j`` of a rendering with seed ``s`` is episode ``j`` of an evaluation c
 ones sampled from ``action_generator(s, j)``), stepped by the reference engine's
 ``run_episode``: its returns are the ones ``evaluate_policies`` gives for the same policy and
 seed. Frames come from ``mujoco.Renderer`` with the camera the MO-Gymnasium environment sets
-for its own ``render()`` (same pixels), on a headless OpenGL chosen by ``MUJOCO_GL``: ``egl``
-(the default) or ``osmesa``, both of which run on the CPU through Mesa's llvmpipe.
+for its own ``render()`` (same pixels), on a headless OpenGL chosen by ``MUJOCO_GL``
+(:mod:`omopso_rl.opengl`).
 """
 
 from __future__ import annotations
 
-import ctypes.util
-import importlib
 import json
 import math
-import os
-import platform
 import re
 import sys
 from collections.abc import Callable
@@ -26,6 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import UserError
+from .opengl import open_renderer
 
 FORMATS = ("mp4", "gif")
 CAMERAS = ("env", "track")
@@ -33,123 +30,6 @@ DEFAULT_SIZE = (320, 240)
 GIF_MAX_FPS = 50.0  # browsers slow down GIF frames shorter than 20 ms
 MAX_SIDE = 4096  # pixels, per side of a frame
 MAX_EPISODES = 100  # per policy and video
-# MUJOCO_GL value -> (shared library it loads, Debian packages that provide a CPU renderer)
-HEADLESS_GL = {
-    "egl": ("EGL", "libegl1 libgl1-mesa-dri"),
-    "osmesa": ("OSMesa", "libosmesa6"),
-}
-
-
-# --- OpenGL --------------------------------------------------------------------------------------
-
-
-def _no_opengl(backend: str, reason: str) -> UserError:
-    packages = HEADLESS_GL[backend][1]
-    reason = " ".join(str(reason).split()).split(". ")[0].rstrip(".")
-    return UserError(
-        f"no OpenGL for offscreen rendering (MUJOCO_GL={backend}: {reason}); "
-        f"install Debian's {packages} (apt-get install {packages})"
-    )
-
-
-_SET_ASIDE: dict[str, str] = {}
-# The values of MUJOCO_GL that MuJoCo accepts here (it refuses to import with any other): the
-# OpenGL backends of this system, and words that switch its choice on or off.
-_GL_BACKENDS = {"Linux": ("egl", "osmesa", "glx"), "Windows": ("wgl",), "Darwin": ("cgl",)}.get(
-    platform.system(), ()
-) + ("glfw",)
-_MUJOCO_GL_VALUES = (
-    _GL_BACKENDS
-    + ("", "enable", "enabled", "on", "true", "1")
-    + (
-        "disable",
-        "disabled",
-        "off",
-        "false",
-        "0",
-    )
-)
-
-
-def _requested_gl() -> str:
-    """``MUJOCO_GL`` as MuJoCo reads it, including a value set aside at import."""
-    requested = os.environ.get("MUJOCO_GL") or _SET_ASIDE.get("MUJOCO_GL", "")
-    return requested.strip().lower()
-
-
-def set_aside_missing_gl() -> None:
-    """Before MuJoCo is imported: drop a ``MUJOCO_GL`` that would make its import fail.
-
-    MuJoCo refuses to import when ``MUJOCO_GL`` is a value it does not know, or names a
-    headless OpenGL that cannot be loaded; only drawing needs it, so setting it aside keeps
-    every other command working, and ``render`` reports it in one line.
-    """
-    backend = os.environ.get("MUJOCO_GL", "").strip().lower()
-    if "mujoco" in sys.modules or "MUJOCO_GL" not in os.environ:
-        return
-    unknown = backend not in _MUJOCO_GL_VALUES
-    missing = backend in HEADLESS_GL and ctypes.util.find_library(HEADLESS_GL[backend][0]) is None
-    if unknown or missing:
-        _SET_ASIDE["MUJOCO_GL"] = os.environ.pop("MUJOCO_GL")
-
-
-def use_headless_gl() -> str:
-    """Point MuJoCo's renderer at a headless OpenGL (``MUJOCO_GL``, default ``egl``).
-
-    Returns the backend's name. Raises a one-line UserError naming the system package when its
-    library is missing, or the values MuJoCo accepts when ``MUJOCO_GL`` is none of them. Other
-    values (``glfw``, ``glx``) are left to MuJoCo.
-    """
-    backend = _requested_gl() or "egl"
-    if backend not in _MUJOCO_GL_VALUES:
-        raise UserError(
-            f"MUJOCO_GL={backend} is not a value MuJoCo accepts; unset it (egl is the default) "
-            f"or choose one of {', '.join(_GL_BACKENDS)}"
-        )
-    if backend not in HEADLESS_GL:
-        return backend
-    library = HEADLESS_GL[backend][0]
-    if ctypes.util.find_library(library) is None:
-        raise _no_opengl(backend, f"lib{library} not found")
-    pyopengl = os.environ.setdefault("PYOPENGL_PLATFORM", backend)
-    if pyopengl.lower() != backend:
-        raise UserError(
-            f"PYOPENGL_PLATFORM={pyopengl} does not match MUJOCO_GL={backend}; unset one of them"
-        )
-    os.environ["MUJOCO_GL"] = backend
-    # MuJoCo picks its OpenGL backend from MUJOCO_GL when it is first imported; choose again.
-    from mujoco.rendering.classic import gl_context
-
-    current = getattr(gl_context, "GLContext", None)
-    if current is None or current.__module__ != f"mujoco.{backend}":
-        try:
-            importlib.reload(gl_context)
-        except (ImportError, AttributeError, OSError) as error:
-            raise _no_opengl(backend, error) from None
-    return backend
-
-
-def open_renderer(model, width: int, height: int):
-    """A ``mujoco.Renderer`` of ``width`` x ``height`` pixels on a headless OpenGL."""
-    import mujoco
-
-    backend = use_headless_gl()
-    try:
-        return mujoco.Renderer(model, height=height, width=width)
-    except (ImportError, RuntimeError, AttributeError, OSError, mujoco.FatalError) as error:
-        if backend in HEADLESS_GL:
-            raise _no_opengl(backend, error) from None
-        raise UserError(
-            f"no OpenGL for offscreen rendering (MUJOCO_GL={backend}): {error}"
-        ) from None
-
-
-def check_opengl() -> None:
-    """Raise the one-line UserError of :func:`open_renderer` now if no OpenGL can be had."""
-    import mujoco
-
-    open_renderer(mujoco.MjModel.from_xml_string("<mujoco/>"), 8, 8).close()
-
 
 # --- the camera and the frame rate ----------------------------------------------------------------
 

@@ -34,7 +34,8 @@ import numpy as np
 
 from ..errors import UserError
 from ..indicators import HV_REFERENCE_POINT, HVBounds, normalisation_bounds, reference_front
-from ..render import Rendering, check_opengl
+from ..opengl import check_opengl
+from ..render import Rendering
 from ..statistics import REFERENCE_ALGORITHM, Observation, json_ready, summarise
 from .figures import BAND, CENTRE, FRONT_SOURCE, best_trial_fronts, draw_figures
 from .interactive import front_html, write_plotly_js

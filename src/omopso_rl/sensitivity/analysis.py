@@ -84,8 +84,10 @@ def check_design_size(sensitivity: Sensitivity, source: str) -> None:
         )
 
 
-def draw_design(sensitivity: Sensitivity) -> np.ndarray:
-    """The design matrix (points × parameters) of the analysis's method, seeded."""
+def draw_design(sensitivity: Sensitivity, source: str = "sensitivity file") -> np.ndarray:
+    """The design matrix (points × parameters) of the analysis's method, seeded, once its size
+    is checked (:func:`check_design_size`, ``source`` naming the file)."""
+    check_design_size(sensitivity, source)
     problem = sensitivity.salib_problem
     seed = derive_seed(sensitivity.seed, "design")
     with warnings.catch_warnings():

@@ -506,10 +506,9 @@ def build(
     sensitivity = _resolve_pairs(sensitivity, source, n_obj)
     sensitivity = replace(sensitivity, algorithm_defaults=_algorithm_defaults(sensitivity))
     _check_ends(sensitivity, source, n_obj)
-    from .analysis import check_design_size, draw_design
+    from .analysis import draw_design
 
-    check_design_size(sensitivity, source)
-    sensitivity = replace(sensitivity, design=draw_design(sensitivity))
+    sensitivity = replace(sensitivity, design=draw_design(sensitivity, source))
     _check_design(sensitivity, source, n_obj)
     return sensitivity
 
