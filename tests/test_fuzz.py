@@ -12,6 +12,7 @@ from __future__ import annotations
 import argparse
 import json
 import random
+import re
 import textwrap
 from pathlib import Path
 
@@ -296,7 +297,7 @@ TOKENS = [
 
 
 def mutate(text: str, rng: random.Random) -> bytes:
-    """``text`` with one to three random edits (values, lines, keys, sections, bytes)."""
+    """``text`` with one to three random edits (values, lines, keys, sections, counts, bytes)."""
     lines = text.splitlines()
     for _ in range(rng.randint(1, 3)):
         kind = rng.randrange(8)
@@ -317,6 +318,12 @@ def mutate(text: str, rng: random.Random) -> bytes:
             lines[i], lines[j] = lines[j], lines[i]
         elif kind == 6:
             lines[i] = lines[i][: rng.randrange(len(lines[i]) + 1)]
+        elif kind == 7:  # a count grown huge: sizes must be checked before anything is built
+            counts = [j for j, line in enumerate(lines) if re.fullmatch(r"\w+ = \d+", line)]
+            if counts:
+                j = rng.choice(counts)
+                key, value = lines[j].split(" = ")
+                lines[j] = f"{key} = {int(value) * 10 ** rng.choice([4, 8, 12])}"
         if not lines:
             lines = [""]
     data = "\n".join(lines).encode()
