@@ -65,6 +65,8 @@ OPTIONAL_PACKAGES: dict[str, tuple[tuple[str, ...], str]] = {
 def missing_packages(env_id: str) -> tuple[list[str], str | None]:
     """The modules that the registered ``env_id`` needs and this machine lacks, and the
     MO-Gymnasium extra that installs them (``[], None`` when nothing is missing)."""
+    if env_id not in gym.registry:
+        return [], None
     entry_point = str(gym.registry[env_id].entry_point)
     parts = entry_point.split(":")[0].split(".")
     if parts[:2] != ["mo_gymnasium", "envs"] or len(parts) < 3:
