@@ -28,6 +28,7 @@ import os
 import shutil
 import socket
 import time
+import traceback
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -247,6 +248,19 @@ def open_folder(
     )
 
 
+def amend_identity(out: Path, marker: str, values: dict, by: str) -> None:
+    """Set ``values`` in the identity of ``out/marker`` once the folder's runs hold them (e.g.
+    held-out returns over other episodes), the change listed under ``amended``."""
+    stored = json.loads((Path(out) / marker).read_text())
+    old = stored["identity"]
+    changed = {k: [old.get(k), v] for k, v in values.items() if old.get(k) != v}
+    if changed:
+        old.update(values)
+        at = time.strftime("%Y-%m-%dT%H:%M:%S%z")
+        stored.setdefault("amended", []).append(changed | {"by": by, "at": at})
+        write_json(Path(out) / marker, stored)
+
+
 def remove_partial_runs(out: Path) -> list[Path]:
     """Delete the leftovers of runs cut off while being written; return what was removed."""
     runs = Path(out) / "runs"
@@ -378,6 +392,24 @@ def execute(item: tuple[Job, RunSpec]) -> RunRecord:
     return run_spec(item[1], progress=report_progress)
 
 
+def _write_outcome(
+    job: Job, record: RunRecord, out: Path, annotate: Callable[[Job, RunRecord], None] | None
+) -> JobFailure | None:
+    """Annotate and write the run folder of ``job``. An error of this record (a value strict
+    JSON cannot hold) is the job's failure, never the driver's; a folder that cannot be written
+    at all (a UserError: disk full, no permission) stops everything."""
+    try:
+        if annotate is not None:
+            annotate(job, record)
+        write_run(job.folder(out), record)
+    except UserError:
+        raise
+    except Exception as error:
+        message = f"{type(error).__name__}: {error}".splitlines()[0]
+        return JobFailure(f"its run folder cannot be written: {message}", traceback.format_exc())
+    return None
+
+
 @dataclass
 class JobsResult:
     """What one invocation did."""
@@ -444,14 +476,17 @@ def run_jobs(
                     progress.finished(job, outcome)
                     write_failures(failures, out)
                     continue
-                if annotate is not None:
-                    annotate(job, outcome)
                 if not (out / marker).is_file():
                     raise UserError(
                         f"{out / marker} is gone: the folder was removed or replaced while "
                         "this process ran; stopping without writing more into it"
                     )
-                write_run(job.folder(out), outcome)
+                failure = _write_outcome(job, outcome, out, annotate)
+                if failure is not None:
+                    failures.append((job, failure))
+                    progress.finished(job, failure)
+                    write_failures(failures, out)
+                    continue
                 completed.append(job)
                 progress.finished(job, None)
                 for warning in outcome.config.get("warnings", []):

@@ -5,17 +5,14 @@ Episode ``j`` of a rendering with seed ``s`` is episode ``j`` of an evaluation c
 ones sampled from ``action_generator(s, j)``), stepped by the reference engine's
 ``run_episode``: its returns are the ones ``evaluate_policies`` gives for the same policy and
 seed. Frames come from ``mujoco.Renderer`` with the camera the MO-Gymnasium environment sets
-for its own ``render()`` (same pixels), on a headless OpenGL chosen by ``MUJOCO_GL``: ``egl``
-(the default) or ``osmesa``, both of which run on the CPU through Mesa's llvmpipe.
+for its own ``render()`` (same pixels), on a headless OpenGL chosen by ``MUJOCO_GL``
+(:mod:`omopso_rl.opengl`).
 """
 
 from __future__ import annotations
 
-import ctypes.util
-import importlib
 import json
 import math
-import os
 import re
 import sys
 from collections.abc import Callable
@@ -25,6 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import UserError
+from .opengl import open_renderer
 
 FORMATS = ("mp4", "gif")
 CAMERAS = ("env", "track")
@@ -32,92 +30,6 @@ DEFAULT_SIZE = (320, 240)
 GIF_MAX_FPS = 50.0  # browsers slow down GIF frames shorter than 20 ms
 MAX_SIDE = 4096  # pixels, per side of a frame
 MAX_EPISODES = 100  # per policy and video
-# MUJOCO_GL value -> (shared library it loads, Debian packages that provide a CPU renderer)
-HEADLESS_GL = {
-    "egl": ("EGL", "libegl1 libgl1-mesa-dri"),
-    "osmesa": ("OSMesa", "libosmesa6"),
-}
-
-
-# --- OpenGL --------------------------------------------------------------------------------------
-
-
-def _no_opengl(backend: str, reason: str) -> UserError:
-    packages = HEADLESS_GL[backend][1]
-    reason = " ".join(str(reason).split()).split(". ")[0].rstrip(".")
-    return UserError(
-        f"no OpenGL for offscreen rendering (MUJOCO_GL={backend}: {reason}); "
-        f"install Debian's {packages} (apt-get install {packages})"
-    )
-
-
-_SET_ASIDE: dict[str, str] = {}
-
-
-def set_aside_missing_gl() -> None:
-    """Before MuJoCo is imported: drop a ``MUJOCO_GL`` whose library is missing.
-
-    MuJoCo fails to import when ``MUJOCO_GL`` names a headless OpenGL that cannot be loaded;
-    setting it aside keeps every other command working, and ``render`` still reports it.
-    """
-    backend = os.environ.get("MUJOCO_GL", "").strip().lower()
-    if backend in HEADLESS_GL and "mujoco" not in sys.modules:
-        if ctypes.util.find_library(HEADLESS_GL[backend][0]) is None:
-            _SET_ASIDE["MUJOCO_GL"] = os.environ.pop("MUJOCO_GL")
-
-
-def use_headless_gl() -> str:
-    """Point MuJoCo's renderer at a headless OpenGL (``MUJOCO_GL``, default ``egl``).
-
-    Returns the backend's name. Raises a one-line UserError naming the system package when its
-    library is missing. Other values of ``MUJOCO_GL`` (``glfw``, ``glx``) are left to MuJoCo.
-    """
-    requested = os.environ.get("MUJOCO_GL") or _SET_ASIDE.get("MUJOCO_GL", "")
-    backend = requested.strip().lower() or "egl"
-    if backend not in HEADLESS_GL:
-        return backend
-    library = HEADLESS_GL[backend][0]
-    if ctypes.util.find_library(library) is None:
-        raise _no_opengl(backend, f"lib{library} not found")
-    platform = os.environ.setdefault("PYOPENGL_PLATFORM", backend)
-    if platform.lower() != backend:
-        raise UserError(
-            f"PYOPENGL_PLATFORM={platform} does not match MUJOCO_GL={backend}; unset one of them"
-        )
-    os.environ["MUJOCO_GL"] = backend
-    # MuJoCo picks its OpenGL backend from MUJOCO_GL when it is first imported; choose again.
-    from mujoco.rendering.classic import gl_context
-
-    current = getattr(gl_context, "GLContext", None)
-    if current is None or current.__module__ != f"mujoco.{backend}":
-        try:
-            importlib.reload(gl_context)
-        except (ImportError, AttributeError, OSError) as error:
-            raise _no_opengl(backend, error) from None
-    return backend
-
-
-def open_renderer(model, width: int, height: int):
-    """A ``mujoco.Renderer`` of ``width`` x ``height`` pixels on a headless OpenGL."""
-    import mujoco
-
-    backend = use_headless_gl()
-    try:
-        return mujoco.Renderer(model, height=height, width=width)
-    except (ImportError, RuntimeError, AttributeError, OSError, mujoco.FatalError) as error:
-        if backend in HEADLESS_GL:
-            raise _no_opengl(backend, error) from None
-        raise UserError(
-            f"no OpenGL for offscreen rendering (MUJOCO_GL={backend}): {error}"
-        ) from None
-
-
-def check_opengl() -> None:
-    """Raise the one-line UserError of :func:`open_renderer` now if no OpenGL can be had."""
-    import mujoco
-
-    open_renderer(mujoco.MjModel.from_xml_string("<mujoco/>"), 8, 8).close()
-
 
 # --- the camera and the frame rate ----------------------------------------------------------------
 
@@ -210,8 +122,11 @@ def select_policies(front: np.ndarray, which: str) -> list[int]:
         return [knee_index(front)]
     if which == "all":
         return list(range(n))
+    items = [item.split() for item in which.split(",")]  # "0,3,5" or "0 3 5"
     try:
-        indices = [int(v) for v in re.split(r"[,\s]+", which.strip()) if v]
+        if not all(items):  # an empty item: "0,,3", a stray comma
+            raise ValueError(which)
+        indices = [int(v) for item in items for v in item]
     except ValueError:
         raise UserError(
             f"--policies must be extremes, knee, all or indices such as 0,3,5, not {which!r}"
@@ -394,10 +309,11 @@ def render_run(
     """
     from .envs import make_env
     from .policies import PolicySpec
-    from .runfolder import load_run
+    from .runfolder import load_run, require_policies
 
     rendering = rendering or Rendering()
     record = load_run(run_dir)
+    require_policies(record, "render")
     if isinstance(policies, str):
         indices = select_policies(record.front, policies)
     else:

@@ -508,7 +508,7 @@ def build(
     _check_ends(sensitivity, source, n_obj)
     from .analysis import draw_design
 
-    sensitivity = replace(sensitivity, design=draw_design(sensitivity))
+    sensitivity = replace(sensitivity, design=draw_design(sensitivity, source))
     _check_design(sensitivity, source, n_obj)
     return sensitivity
 
