@@ -7,11 +7,18 @@ unpaired, and how many environments each design calls significant.
 Both folders are study folders (e.g. ``results/paired`` of studies/paired.toml and
 ``results/confirm`` of studies/confirm.toml). Each run's final set is scored by HV on the
 report's default normalisation (per environment, the bounds of every final set), with the
-bounds taken over both studies together, so that both designs are measured on one scale. For
+bounds taken over both studies together, so that both designs are measured on one scale.
+UNPAIRED_STUDY may instead be a report's ``final_indicators.csv`` (e.g.
+``docs/confirm/final_indicators.csv``, whose run folders are not kept): each design is then on
+the HV scale of its own report, and the scale-free column to compare is ``SD / independent SD``
+(below). For
 each number of trials ``n`` (the first ``n`` trials of each study; trials are independent), per
 environment: the standard deviation over trials of ``HV(reference, k) - HV(other, k)`` (in the
 paired study the difference within trial ``k``; in the unpaired one the same formula on trial
-``k`` of each algorithm as it ran, which shares nothing), and the p-value of the test each
+``k`` of each algorithm as it ran, which shares nothing), the SD the difference would have if
+the two algorithms' trials were independent (``sqrt(var(reference) + var(other))`` over the
+same trials) and the ratio of the two (about 1 for an unpaired design; below 1 where pairing
+removes shared noise), and the p-value of the test each
 design allows: the signed-rank test paired by trial, the rank-sum test unpaired. The last line
 of each table counts the environments with p < 0.05.
 """
@@ -19,6 +26,7 @@ of each table counts the environments with p < 0.05.
 from __future__ import annotations
 
 import argparse
+import csv
 import sys
 from pathlib import Path
 
@@ -51,6 +59,20 @@ def final_hv(folders: dict[str, Path], returns: str) -> dict[tuple[str, str, str
     return values
 
 
+def csv_hv(path: Path, design: str) -> dict[tuple[str, str, str, str], float]:
+    """(design, env, algorithm, trial) -> HV from a report's ``final_indicators.csv``."""
+    try:
+        with open(path, newline="") as handle:
+            rows = list(csv.DictReader(handle))
+        return {
+            (design, r["env"], r["algorithm"], r["trial"]): float(r["value"])
+            for r in rows
+            if r["indicator"] == "hv"
+        }
+    except (OSError, KeyError, ValueError) as error:
+        raise UserError(f"{path}: not a report's final_indicators.csv ({error})") from None
+
+
 def power_rows(
     values: dict, reference: str, other: str, trials: int, alpha: float = ALPHA
 ) -> list[dict]:
@@ -72,6 +94,14 @@ def power_rows(
             row[f"{design}_trials"] = len(labels)
             row[f"{design}_mean"] = float(difference.mean()) if len(labels) else None
             row[f"{design}_sd"] = float(difference.std(ddof=1)) if len(labels) > 1 else None
+            row[f"{design}_independent_sd"] = (
+                float(np.sqrt(ours.var(ddof=1) + theirs.var(ddof=1))) if len(labels) > 1 else None
+            )
+            row[f"{design}_ratio"] = (
+                row[f"{design}_sd"] / row[f"{design}_independent_sd"]
+                if row[f"{design}_sd"] is not None and row[f"{design}_independent_sd"]
+                else None
+            )
             row[f"{design}_p"] = None if result is None else result["p_value"]
         rows.append(row)
     return rows
@@ -84,14 +114,16 @@ def _number(value: float | None, digits: int = 4) -> str:
 def markdown(rows: list[dict], trials: int, alpha: float = ALPHA) -> str:
     """The table of one trial count, with the significant environments counted."""
     lines = [
-        f"{trials} trials | paired SD | unpaired SD | paired p (signed-rank) "
+        f"{trials} trials | paired SD | unpaired SD | paired SD / independent SD "
+        "| unpaired SD / independent SD | paired p (signed-rank) "
         "| unpaired p (rank-sum) | paired mean | unpaired mean",
-        "---|---:|---:|---:|---:|---:|---:",
+        "---|---:|---:|---:|---:|---:|---:|---:|---:",
     ]
     for r in rows:
         lines.append(
             f"{r['env']} ({r['paired_trials']}/{r['unpaired_trials']}) "
             f"| {_number(r['paired_sd'])} | {_number(r['unpaired_sd'])} "
+            f"| {_number(r['paired_ratio'], 2)} | {_number(r['unpaired_ratio'], 2)} "
             f"| {_number(r['paired_p'], 3)} | {_number(r['unpaired_p'], 3)} "
             f"| {_number(r['paired_mean'])} | {_number(r['unpaired_mean'])}"
         )
@@ -100,7 +132,7 @@ def markdown(rows: list[dict], trials: int, alpha: float = ALPHA) -> str:
         return sum(r[f"{design}_p"] is not None and r[f"{design}_p"] < alpha for r in rows)
 
     lines.append(
-        f"significant (p < {alpha}) | | | {significant('paired')} of {len(rows)} "
+        f"significant (p < {alpha}) | | | | | {significant('paired')} of {len(rows)} "
         f"| {significant('unpaired')} of {len(rows)} | |"
     )
     return "\n".join(lines) + "\n"
@@ -109,14 +141,22 @@ def markdown(rows: list[dict], trials: int, alpha: float = ALPHA) -> str:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("paired", type=Path, help="a paired study's folder")
-    parser.add_argument("unpaired", type=Path, help="an unpaired study's folder")
+    parser.add_argument(
+        "unpaired",
+        type=Path,
+        help="an unpaired study's folder, or its report's final_indicators.csv",
+    )
     parser.add_argument("--trials", type=int, nargs="+", default=[5, 10])
     parser.add_argument("--reference", default="omopso")
     parser.add_argument("--other", default="omopso-plus")
     parser.add_argument("--returns", choices=("held-out", "training"), default="held-out")
     args = parser.parse_args(argv)
     try:
-        values = final_hv({"paired": args.paired, "unpaired": args.unpaired}, args.returns)
+        if args.unpaired.is_file():
+            values = {**final_hv({"paired": args.paired}, args.returns)}
+            values.update(csv_hv(args.unpaired, "unpaired"))
+        else:
+            values = final_hv({"paired": args.paired, "unpaired": args.unpaired}, args.returns)
     except UserError as error:
         print(f"pairing_power: error: {error}", file=sys.stderr)
         return 2

@@ -419,3 +419,26 @@ def test_pairing_power_benchmark_on_tiny_studies(paired_reference, unpaired_refe
     # the first folder must be the paired one
     assert power.main([str(unpaired_reference), str(paired_reference)]) == 2
     assert "not a paired study" in capsys.readouterr().err
+
+
+def test_pairing_power_reads_an_unpaired_report_and_gives_scale_free_ratios(
+    paired_reference, unpaired_reference, tmp_path, capsys
+):
+    power = _benchmark()
+    report = tmp_path / "report"
+    assert main(["report", str(unpaired_reference), "--out", str(report)]) == 0
+    values = power.csv_hv(report / "final_indicators.csv", "unpaired")
+    assert len(values) == 2 * 2 and all(k[0] == "unpaired" for k in values)
+    values.update(power.final_hv({"paired": paired_reference}, "held-out"))
+    (row,) = power.power_rows(values, "omopso", "moead", trials=2)
+    for design in ("paired", "unpaired"):
+        ours = np.array([values[(design, "mo-swimmer-v5", "omopso", t)] for t in ("0", "1")])
+        theirs = np.array([values[(design, "mo-swimmer-v5", "moead", t)] for t in ("0", "1")])
+        independent = np.sqrt(ours.var(ddof=1) + theirs.var(ddof=1))
+        assert row[f"{design}_independent_sd"] == pytest.approx(independent)
+        assert row[f"{design}_ratio"] == pytest.approx(row[f"{design}_sd"] / independent)
+    command = [str(paired_reference), str(report / "final_indicators.csv"), "--other", "moead"]
+    assert power.main([*command, "--trials", "2"]) == 0
+    assert "independent SD" in capsys.readouterr().out
+    assert power.main([str(paired_reference), str(tmp_path / "report" / "table.md")]) == 2
+    assert "not a report's final_indicators.csv" in capsys.readouterr().err
