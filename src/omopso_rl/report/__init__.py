@@ -13,6 +13,9 @@
 - ``sample_efficiency.csv``, ``sample_efficiency.md``: the environment steps each algorithm needs
   to reach the reference algorithm's final mean HV (training returns, per generation), as a
   fraction of the reference algorithm's steps;
+- ``budget_fractions.csv``, ``budget_fractions.md``: HV (and EUM) of each algorithm at 10 %,
+  25 %, 50 % and 100 % of the environment's step budget; ``run_costs.csv``, ``run_costs.md``:
+  wall time per run and steps per second (:mod:`omopso_rl.report.budget`);
 - ``figures/``: fronts per environment (Fig. 1), indicator evolution (Fig. 2), CD diagrams
   (Fig. 3), each as PNG and SVG;
 - ``summary.json``: every number above; ``index.html``: one page showing it all, with an
@@ -34,8 +37,10 @@ import numpy as np
 
 from ..errors import UserError
 from ..indicators import HV_REFERENCE_POINT, HVBounds, normalisation_bounds, reference_front
+from ..plots import display_name
 from ..render import Rendering, check_opengl
 from ..statistics import REFERENCE_ALGORITHM, Observation, json_ready, summarise
+from .budget import budget_fractions, run_costs, write_budget_tables
 from .figures import BAND, CENTRE, FRONT_SOURCE, best_trial_fronts, draw_figures
 from .interactive import front_html, write_plotly_js
 from .loading import RunResult, Warn, load_results, require_held_out, safe_name, warn_stderr
@@ -232,6 +237,8 @@ def build_report(
     step_curves = curves if x_axis == "steps" else evolution_curves(rows, runs, "steps")
     efficiency = sample_efficiency(step_curves.get("hv", {}), reference_algorithm)
     _write_efficiency(out_dir, efficiency)
+    fractions, costs = budget_fractions(rows, runs), run_costs(runs)
+    write_budget_tables(out_dir, fractions, costs, display_name)
     (out_dir / "table.md").write_text(table_markdown(summary), encoding="utf-8")
     (out_dir / "ranks.md").write_text(ranks_markdown(summary), encoding="utf-8")
     (out_dir / "table.tex").write_text(table_latex(summary), encoding="utf-8")
@@ -295,6 +302,8 @@ def build_report(
         reference_fronts=_reference_info(references, objective_names, "reference_fronts"),
         evolution=evolution,
         sample_efficiency=efficiency,
+        budget_fractions=fractions,
+        run_costs=costs,
         front_figures=FRONT_SOURCE,
         figures=figures,
         videos=rendered,

@@ -38,6 +38,7 @@ class RunResult:
     held_out: np.ndarray | None = None  # held-out returns of the final set (rows of front.csv)
     held_out_episodes: int | None = None
     steps: np.ndarray | None = None  # cumulative environment steps at those generations
+    wall_time: np.ndarray | None = None  # seconds since the run started, at those generations
 
     @property
     def final_front(self) -> np.ndarray:
@@ -95,6 +96,7 @@ def _run_result(record) -> RunResult:
         held_out=record.held_out,
         held_out_episodes=held_out.get("episodes") if record.held_out is not None else None,
         steps=column("steps"),
+        wall_time=column("wall_time_s"),
     )
 
 

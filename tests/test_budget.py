@@ -1,0 +1,105 @@
+"""The indicators at fractions of the step budget and each algorithm's cost per run, by hand."""
+
+import csv
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from omopso_rl.cli import main
+from omopso_rl.report.budget import (
+    budget_fractions,
+    environment_budgets,
+    fractions_markdown,
+    generation_at,
+    run_costs,
+)
+from omopso_rl.report.loading import RunResult
+
+
+def run(algorithm, trial, steps, wall=None, env="e"):
+    generations = np.arange(len(steps))
+    return RunResult(
+        env=env,
+        algorithm=algorithm,
+        trial=str(trial),
+        path=Path("."),
+        objective_names=["a", "b"],
+        generations=generations,
+        fronts=[np.zeros((1, 2)) for _ in generations],
+        evaluations=generations.astype(float),
+        steps=np.asarray(steps, dtype=float),
+        wall_time=None if wall is None else np.asarray(wall, dtype=float),
+    )
+
+
+# A learns from whole evaluations (100 steps each); B spends 250 steps before its first front.
+RUNS = [
+    run("A", 0, [100, 200, 300, 400], wall=[1, 2, 3, 4]),
+    run("A", 1, [100, 200, 300, 400], wall=[1, 2, 3, 6]),
+    run("B", 0, [250, 400], wall=[10, 40]),
+]
+HV = {("A", "0"): [0.1, 0.2, 0.3, 0.4], ("A", "1"): [0.3, 0.4, 0.5, 0.6], ("B", "0"): [0.5, 0.9]}
+ROWS = [
+    ("e", algorithm, trial, g, "hv", v)
+    for (algorithm, trial), values in HV.items()
+    for g, v in enumerate(values)
+] + [("e", "A", "0", 0, "igd+", 5.0)]
+
+
+def by(rows, algorithm, fraction):
+    return next(r for r in rows if r["algorithm"] == algorithm and r["fraction"] == fraction)
+
+
+def test_the_budget_is_the_most_steps_any_run_spent():
+    assert environment_budgets(RUNS) == {"e": 400.0}
+    assert generation_at(RUNS[0], 250.0) == 1
+    assert generation_at(RUNS[0], 99.0) is None
+    assert generation_at(RUNS[2], 399.0) == 0
+
+
+def test_each_fraction_takes_the_last_generation_within_it():
+    rows = budget_fractions(ROWS, RUNS)
+    assert by(rows, "A", 0.1)["hv_n"] == 0 and by(rows, "A", 0.1)["hv_mean"] is None
+    assert by(rows, "A", 0.25)["hv_mean"] == pytest.approx(0.2)  # generation 0 of both trials
+    assert by(rows, "A", 0.25)["hv_std"] == pytest.approx(np.std([0.1, 0.3], ddof=1))
+    assert by(rows, "A", 0.5)["hv_mean"] == pytest.approx(0.3)  # generation 1
+    assert by(rows, "A", 1.0)["hv_mean"] == pytest.approx(0.5)
+    assert by(rows, "B", 0.5)["hv_mean"] is None  # its first front came at 250 steps
+    assert by(rows, "B", 1.0)["hv_mean"] == pytest.approx(0.9)
+    assert by(rows, "B", 1.0)["hv_std"] is None  # one trial
+    assert "igd+_mean" not in rows[0]  # only the indicators the table is about
+    text = fractions_markdown(rows)
+    assert "HV at 25%" in text and "400 steps" in text and "| e | B | – |" in text
+
+
+def test_costs_are_mean_wall_time_and_pooled_steps_per_second():
+    rows = {r["algorithm"]: r for r in run_costs(RUNS)}
+    assert rows["A"]["wall_time_s"] == pytest.approx(5.0)
+    assert rows["A"]["steps_per_s"] == pytest.approx(800 / 10)
+    assert rows["B"]["steps_per_s"] == pytest.approx(10.0)
+    assert run_costs([run("C", 0, [1, 2])])[0]["steps_per_s"] is None  # no wall time recorded
+
+
+def test_the_report_writes_both_tables(tmp_path):
+    from test_report import write_synthetic_run
+
+    study = tmp_path / "study"
+    for algorithm in ("omopso", "nsga2"):
+        for trial in range(2):
+            write_synthetic_run(study, "mo-swimmer-v5", algorithm, trial)
+    out = tmp_path / "report"
+    assert main(["report", str(study), "--out", str(out)]) == 0
+    with open(out / "budget_fractions.csv", newline="") as handle:
+        rows = list(csv.DictReader(handle))
+    assert {r["fraction"] for r in rows} == {"0.1", "0.25", "0.5", "1.0"}
+    assert len(rows) == 2 * 4
+    full = [r for r in rows if r["fraction"] == "1.0"]
+    finals = {}
+    with open(out / "indicators.csv", newline="") as handle:
+        for r in csv.DictReader(handle):
+            if r["indicator"] == "hv" and r["generation"] == "2":
+                finals.setdefault(r["algorithm"], []).append(float(r["value"]))
+    for r in full:
+        assert float(r["hv_mean"]) == pytest.approx(np.mean(finals[r["algorithm"]]))
+    assert (out / "run_costs.md").read_text().count("mo-swimmer-v5") == 2
