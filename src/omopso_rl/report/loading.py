@@ -39,6 +39,7 @@ class RunResult:
     held_out_episodes: int | None = None
     steps: np.ndarray | None = None  # cumulative environment steps at those generations
     trial_seed: int | None = None  # a paired study's trial seed (config.json's "paired")
+    wall_time: np.ndarray | None = None  # seconds since the run started, at those generations
 
     @property
     def final_front(self) -> np.ndarray:
@@ -97,6 +98,7 @@ def _run_result(record) -> RunResult:
         held_out_episodes=held_out.get("episodes") if record.held_out is not None else None,
         steps=column("steps"),
         trial_seed=(record.config.get("paired") or {}).get("trial_seed"),
+        wall_time=column("wall_time_s"),
     )
 
 
