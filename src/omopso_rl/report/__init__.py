@@ -37,16 +37,11 @@ import numpy as np
 
 from ..errors import UserError
 from ..indicators import HV_REFERENCE_POINT, HVBounds, normalisation_bounds, reference_front
-<<<<<<< HEAD
 from ..opengl import check_opengl
+from ..plots import display_name
 from ..render import Rendering
 from ..statistics import REFERENCE_ALGORITHM, TESTS, Observation, json_ready, summarise
-=======
-from ..plots import display_name
-from ..render import Rendering, check_opengl
-from ..statistics import REFERENCE_ALGORITHM, Observation, json_ready, summarise
 from .budget import budget_fractions, run_costs, write_budget_tables
->>>>>>> pgmorl
 from .figures import BAND, CENTRE, FRONT_SOURCE, best_trial_fronts, draw_figures
 from .interactive import front_html, write_plotly_js
 from .loading import (
