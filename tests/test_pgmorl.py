@@ -125,7 +125,26 @@ class _Deterministic:
 
     def eval(self, obs, w):
         with torch.no_grad():
-            return self.net.actor_mean(torch.as_tensor(obs).float()[None])[0].numpy()
+            return self.net.actor_mean(torch.as_tensor(obs).double()[None])[0].numpy()
+
+
+class _Float64Normalisation(gym.wrappers.NormalizeObservation):
+    """PGMORL's observation normalisation (gymnasium's wrapper) without its float32 cast.
+
+    morl-baselines runs its network and observations in float32, the engines in float64; a
+    last-bit difference in an action grows along the trajectory, and which float32 kernels the
+    CPU's BLAS picks decides where those last bits fall (compared in float32, swimmer's returns
+    agreed to 1e-3 on one machine and not on another). With the network cast to double and the
+    observations left in float64, the two loops differ only in the summation order of their
+    matrix products (torch's kernels against numpy's), a relative 1e-16 where float32 rounds
+    at 6e-8. While small, the growth is linear in the initial difference: float32 gave 5e-3 on
+    swimmer's 150 steps and under 1e-3 on halfcheetah's 15 (whose contacts separate the
+    trajectories after about 20), so float64 gives about 1e-11; the 1e-7 tolerance leaves a
+    factor of 1e4 (on this machine both are in fact bit-identical).
+    """
+
+    def observation(self, observation):
+        return (observation - self.obs_rms.mean) / np.sqrt(self.obs_rms.var + self.epsilon)
 
 
 class _SeededReset(gym.Wrapper):
@@ -139,8 +158,6 @@ class _SeededReset(gym.Wrapper):
         return self.env.reset(seed=self.seed)
 
 
-# HalfCheetah's contacts amplify the float32 rounding of morl-baselines' network (1e-7 in
-# the actions) until the two trajectories separate, after about 20 steps for this actor.
 @pytest.mark.parametrize(("env_id", "limit"), [("mo-swimmer-v5", 150), ("mo-halfcheetah-v5", 15)])
 def test_engines_give_pgmorl_evaluation_returns(env_id, limit):
     """Our engines' returns of a PGMORL actor equal morl-baselines' own evaluation loop
@@ -149,12 +166,12 @@ def test_engines_give_pgmorl_evaluation_returns(env_id, limit):
 
     seed = 11
     env = gym.make(env_id, max_episode_steps=limit)
-    net = _actor(env, scale=300.0, seed=3)
+    net = _actor(env, scale=300.0, seed=3).double()  # like with like: see _Float64Normalisation
     rng = np.random.default_rng(0)
     mean = rng.normal(0, 0.5, env.observation_space.shape)
     var = rng.uniform(0.5, 4.0, env.observation_space.shape)
-    # PGMORL's wrapper stack (mo_ppo.make_env), statistics frozen
-    wrapped = gym.wrappers.NormalizeObservation(gym.wrappers.ClipAction(env))
+    # PGMORL's wrapper stack (mo_ppo.make_env), statistics frozen, in float64
+    wrapped = _Float64Normalisation(gym.wrappers.ClipAction(env))
     wrapped.update_running_mean = False
     wrapped.obs_rms.mean, wrapped.obs_rms.var = mean, var
     wrapped = gym.wrappers.TransformObservation(
@@ -181,13 +198,14 @@ def test_engines_give_pgmorl_evaluation_returns(env_id, limit):
             env_id=env_id, episodes=1, max_episode_steps=limit, engine=engine, policy=policy
         )
         ours = evaluate(settings, theta[None], seed).mean_returns[0]
-        # float32 network and observations there, float64 here
-        np.testing.assert_allclose(ours, expected, rtol=1e-3, atol=1e-3)
+        np.testing.assert_allclose(ours, expected, rtol=1e-7, atol=1e-7)
 
 
 def test_policy_vector_reproduces_the_actor():
     env = gym.make("mo-halfcheetah-v5")
-    net = _actor(env, scale=100.0, seed=5)
+    # in double, like our network: in float32 the difference would be torch's rounding, which
+    # depends on the CPU's kernels (see _Float64Normalisation)
+    net = _actor(env, scale=100.0, seed=5).double()
     from omopso_rl.policies import PolicySpec
 
     policy = replace(
@@ -202,11 +220,12 @@ def test_policy_vector_reproduces_the_actor():
     obs = rng.normal(0, 5, (200, 17))
     z = np.clip((obs - mean) / std, -10, 10)
     with torch.no_grad():
-        expected = np.clip(net.actor_mean(torch.as_tensor(z).float()).numpy(), -1, 1)
+        expected = np.clip(net.actor_mean(torch.as_tensor(z)).numpy(), -1, 1)
     layers = policy.unflatten(theta)
     ours = policy.actions(policy.logits(layers, policy.normalise(obs, policy.normaliser(theta))))
     assert (np.abs(ours) == 1.0).mean() > 0.1  # the clip head is exercised
-    np.testing.assert_allclose(ours, expected, atol=1e-5)
+    # pre-activations of a few hundred at most, rounded at 1e-16 relative: 1e-10 is safe
+    np.testing.assert_allclose(ours, expected, rtol=0, atol=1e-10)
 
 
 RUN_OPTIONS = {

@@ -10,9 +10,10 @@ this module for its folder ``<out>``:
 - ``failures.json``: the jobs that failed in the last invocation, with their errors;
 - ``.lock``: while a process works on the folder, its PID, host and start time.
 
-One process at a time: :class:`FolderLock` takes ``.lock`` with ``flock`` (atomic, and
-released by the kernel when its process ends, however it ends), so a second process is refused
-with one line naming the first, and a lock left by a process that is gone is simply taken over.
+One process at a time: :class:`~omopso_rl.locks.FolderLock` takes ``.lock`` with ``flock``
+(atomic, and released by the kernel when its process ends, however it ends), so a second
+process is refused with one line naming the first, and a lock left by a process that is gone
+is simply taken over.
 
 A job is any object with a ``label`` (for messages), a ``seed`` and a ``folder(out)``; it is a
 dataclass, so that ``failures.json`` can list its fields. Its run is a
@@ -24,9 +25,7 @@ from __future__ import annotations
 
 import csv
 import json
-import os
 import shutil
-import socket
 import time
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import asdict, dataclass
@@ -35,6 +34,7 @@ from typing import Any, Protocol
 
 from .errors import UserError
 from .executors import JobFailure, report_progress
+from .locks import LOCK_FILE, FolderLock  # noqa: F401 (callers use jobs.FolderLock)
 from .outputs import writing
 from .progress import JobsProgress
 from .runfolder import RunRecord, is_partial, load_run, write_run
@@ -44,7 +44,6 @@ from .runner import run as run_spec
 FAILURES_FILE = "failures.json"
 BUDGETS_FILE = "budgets.csv"
 BUDGET_FIELDS = ("evaluations", "episodes", "steps", "diverged")
-LOCK_FILE = ".lock"
 FORMAT_VERSION = 1
 
 
@@ -58,103 +57,6 @@ class Job(Protocol):
     def seed(self) -> int: ...
 
     def folder(self, out: Path) -> Path: ...
-
-
-# --------------------------------------------------------------------------------------------
-# One process at a time
-
-
-class FolderLock:
-    """An exclusive lock on a folder: ``with FolderLock(out): ...``.
-
-    The lock is an ``flock`` on ``out/.lock``, which holds the PID, host and start time of its
-    holder. A second process is refused with a one-line UserError naming the holder; a lock
-    file whose process is gone holds no ``flock`` and is taken over (``previous`` then holds
-    what it said). The folder is created if needed, and removed again on release if this lock
-    created it and it is still empty.
-    """
-
-    def __init__(self, out: str | Path, kind: str = "study") -> None:
-        self.out = Path(out)
-        self.kind = kind
-        self.path = self.out / LOCK_FILE
-        self.previous: dict | None = None
-        self._fd: int | None = None
-        self._created = False
-
-    @staticmethod
-    def holder(path: Path) -> dict | None:
-        """What the lock file at ``path`` says of its holder (None if nothing readable)."""
-        try:
-            data = json.loads(path.read_text())
-        except (OSError, ValueError):
-            return None
-        return data if isinstance(data, dict) else None
-
-    def acquire(self) -> FolderLock:
-        import fcntl
-
-        with writing(self.out):
-            self._created = not self.out.exists()
-            self.out.mkdir(parents=True, exist_ok=True)
-            while True:
-                fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
-                try:
-                    fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-                except OSError:
-                    os.close(fd)
-                    raise UserError(self._busy()) from None
-                # the file may have been removed (released) between open and flock: retry
-                try:
-                    same = os.path.samestat(os.fstat(fd), os.stat(self.path))
-                except FileNotFoundError:
-                    same = False
-                if same:
-                    break
-                os.close(fd)
-            self.previous = self.holder(self.path)
-            info = {
-                "pid": os.getpid(),
-                "host": socket.gethostname(),
-                "started": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
-            }
-            os.ftruncate(fd, 0)
-            os.pwrite(fd, (json.dumps(info) + "\n").encode(), 0)
-            self._fd = fd
-        return self
-
-    def _busy(self) -> str:
-        holder = self.holder(self.path) or {}
-        who = (
-            f"PID {holder.get('pid')} on host {holder.get('host')}, since {holder.get('started')}"
-            if holder
-            else "a process that is still starting"
-        )
-        return (
-            f"{self.out} is in use by another omopso-rl process ({who}); wait for it to end, "
-            f"or stop it, before starting this {self.kind} again"
-        )
-
-    def release(self) -> None:
-        if self._fd is None:
-            return
-        try:
-            self.path.unlink(missing_ok=True)  # while still holding it: see acquire's retry
-        except OSError:
-            pass
-        os.close(self._fd)
-        self._fd = None
-        if self._created:
-            try:
-                self.out.rmdir()  # only if still empty: nothing was started
-            except OSError:
-                pass
-
-    def __enter__(self) -> FolderLock:
-        return self.acquire()
-
-    def __exit__(self, *exc) -> None:
-        self.release()
 
 
 # --------------------------------------------------------------------------------------------

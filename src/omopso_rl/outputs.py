@@ -13,6 +13,10 @@ that a mistake costs one line on stderr, not a finished search:
   a folder is expected) is refused, with or without ``--force``;
 - an empty folder is used as it is.
 
+A folder written whole (a run folder, a report) is built under a temporary name beside its
+destination (:func:`building`) and moved into place once complete: an interruption or a full
+disk leaves the destination as it was (absent, or the old complete folder).
+
 Writing errors (a full disk, a folder made read-only or removed meanwhile) become one-line
 :class:`~omopso_rl.errors.UserError` s through :func:`writing`.
 """
@@ -21,14 +25,39 @@ from __future__ import annotations
 
 import contextlib
 import csv
+import glob
 import json
 import os
+import shutil
+import signal
 import tempfile
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
 from .errors import UserError
+
+PARTIAL_MARK = ".partial-"  # in the name of a folder being built beside its destination
+REPLACED_MARK = ".replaced"  # a destination's old content while the new one is moved in
+# What a report writes at its top level (a folder holding only these is a report's leftover).
+REPORT_ENTRIES = frozenset(
+    {
+        "reference_fronts",
+        "indicators.csv",
+        "final_indicators.csv",
+        "sample_efficiency.csv",
+        "sample_efficiency.md",
+        "table.md",
+        "ranks.md",
+        "table.tex",
+        "table.csv",
+        "figures",
+        "videos",
+        "plotly.min.js",
+        "summary.json",
+        "index.html",
+    }
+)
 
 
 def _run_folder(path: Path) -> bool:
@@ -39,11 +68,15 @@ def _run_folder(path: Path) -> bool:
 
 
 def _report_folder(path: Path) -> bool:
+    """A complete report, or what an interrupted one wrote in place (before reports were
+    built beside their folder): nothing but the report's own file and folder names."""
     try:
         summary = json.loads((path / "summary.json").read_text(encoding="utf-8"))
-    except (OSError, ValueError):
-        return False
-    return (path / "index.html").is_file() and isinstance(summary, dict) and "n_runs" in summary
+    except (OSError, ValueError, UnicodeDecodeError):
+        summary = None
+    if (path / "index.html").is_file() and isinstance(summary, dict) and "n_runs" in summary:
+        return True
+    return {p.name for p in path.iterdir()} <= REPORT_ENTRIES
 
 
 def _evaluate_csv(path: Path) -> bool:
@@ -183,3 +216,76 @@ def write_text_atomic(path: str | Path, text: str) -> Path:
                 os.unlink(temporary)
             raise
     return path
+
+
+def _leftovers(path: Path) -> list[Path]:
+    name = glob.escape(path.name)
+    return sorted(path.parent.glob(f".{name}{PARTIAL_MARK}*")) + sorted(
+        path.parent.glob(f".{name}{REPLACED_MARK}")
+    )
+
+
+def remove_leftovers(path: str | Path) -> list[Path]:
+    """Clear what an interrupted :func:`building` of ``path`` left beside it; return it.
+
+    The caller holds ``path``'s lock (no other process is building it). A half-built
+    temporary folder is removed; an old folder moved aside (``.<name>.replaced``) is moved
+    back if ``path`` itself is missing (the process ended between the two renames), else
+    removed.
+    """
+    path = Path(path)
+    found = _leftovers(path) if path.parent.is_dir() else []
+    for leftover in found:
+        if leftover.name.endswith(REPLACED_MARK) and not (path.exists() or path.is_symlink()):
+            leftover.rename(path)
+        else:
+            shutil.rmtree(leftover, ignore_errors=True)
+    return found
+
+
+def move_into_place(partial: Path, path: Path) -> None:
+    """Put the complete folder ``partial`` at ``path``, replacing what is there.
+
+    The old folder is renamed aside first and removed once the new one is in place, so that
+    ``path`` never holds a mixture of the two.
+    """
+    if not (path.exists() or path.is_symlink()):
+        partial.rename(path)
+        return
+    old = path.with_name(f".{path.name}{REPLACED_MARK}")
+    shutil.rmtree(old, ignore_errors=True)
+    with _uninterrupted():
+        path.rename(old)
+        try:
+            partial.rename(path)
+        except BaseException:
+            old.rename(path)
+            raise
+    shutil.rmtree(old, ignore_errors=True)
+
+
+@contextlib.contextmanager
+def _uninterrupted() -> Iterator[None]:
+    """Hold back SIGINT and SIGTERM for a moment (two renames), so that Ctrl-C never leaves a
+    destination moved aside and its replacement not yet in place."""
+    blocked = {signal.SIGINT, signal.SIGTERM}
+    previous = signal.pthread_sigmask(signal.SIG_BLOCK, blocked)
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, previous)
+
+
+@contextlib.contextmanager
+def building(path: str | Path) -> Iterator[Path]:
+    """Yield a new temporary folder beside ``path``; once the block ends normally it replaces
+    ``path`` (:func:`move_into_place`); if the block raises (an error, Ctrl-C), it is removed."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    partial = Path(tempfile.mkdtemp(prefix=f".{path.name}{PARTIAL_MARK}", dir=path.parent))
+    try:
+        yield partial
+        move_into_place(partial, path)
+    except BaseException:
+        shutil.rmtree(partial, ignore_errors=True)
+        raise

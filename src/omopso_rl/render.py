@@ -270,17 +270,32 @@ def parse_size(text: str) -> tuple[int, int]:
     return width, height
 
 
+def check_video_writer(fmt: str) -> None:
+    """Raise a one-line UserError naming the ``render`` extra unless videos of ``fmt`` can be
+    written: imageio, and for mp4 imageio-ffmpeg with its ffmpeg program."""
+    try:
+        import imageio  # noqa: F401
+
+        if fmt == "mp4":
+            import imageio_ffmpeg
+
+            imageio_ffmpeg.get_ffmpeg_exe()
+    except ImportError as error:
+        name = (error.name or "imageio").replace("_", "-")
+        raise UserError(
+            f"videos need {name}, which is not installed: pip install 'omopso-rl[render]'"
+        ) from None
+    except RuntimeError as error:  # imageio-ffmpeg without a usable ffmpeg program
+        raise UserError(f"videos need ffmpeg: {error}") from None
+
+
 class VideoWriter:
     """Frames to an mp4 (H.264 through imageio's ffmpeg plugin) or a GIF (Pillow)."""
 
     def __init__(self, path: Path, fmt: str, fps: float) -> None:
-        try:
-            import imageio
+        check_video_writer(fmt)
+        import imageio
 
-            if fmt == "mp4":
-                import imageio_ffmpeg  # noqa: F401
-        except ImportError as error:
-            raise UserError(f"videos need {error.name}: pip install 'omopso-rl[render]'") from None
         self.path, self.fmt, self.fps = path, fmt, fps
         self.frames: list[np.ndarray] = []
         self.count = 0

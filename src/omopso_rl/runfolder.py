@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import UserError
+from .outputs import PARTIAL_MARK, move_into_place
 from .policies import OPTIONAL_FIELDS, PolicySpec
 from .testproblems import DECISION_VECTOR
 
@@ -38,7 +39,6 @@ HISTORY_COLUMNS = (
 )
 # Files a run folder may hold besides RUN_FILES (``--force`` recognises a run folder by them).
 OPTIONAL_FILES = ("front.png", "held_out.csv")
-PARTIAL_MARK = ".partial-"
 HELD_OUT_FILE = "held_out.csv"  # present when config.json has a "held_out" entry
 
 
@@ -244,14 +244,7 @@ def _write_run(path: Path, record: RunRecord) -> Path:
         for child in partial.iterdir():
             with open(child, "rb") as handle:
                 os.fsync(handle.fileno())
-        if path.exists():
-            old = path.with_name(f".{path.name}.replaced")
-            shutil.rmtree(old, ignore_errors=True)
-            path.rename(old)
-            partial.rename(path)
-            shutil.rmtree(old, ignore_errors=True)
-        else:
-            partial.rename(path)
+        move_into_place(partial, path)
     except BaseException:
         shutil.rmtree(partial, ignore_errors=True)
         raise
@@ -264,13 +257,45 @@ def spec_options(spec: PolicySpec) -> dict:
 
 
 def _read_csv(path: Path) -> tuple[list[str], np.ndarray]:
+    """Header and body of one of the folder's CSV files; every value a finite real number."""
     with open(path, newline="") as handle:
         rows = list(csv.reader(handle))
     if not rows:
         raise ValueError(f"{path.name} is empty")
     header, body = rows[0], rows[1:]
+    for line, row in enumerate(body, start=2):
+        if len(row) != len(header):
+            raise ValueError(
+                f"{path.name} line {line} has {len(row)} values where the header names "
+                f"{len(header)}"
+            )
     data = np.array([[float(v) for v in row] for row in body], dtype=np.float64)
-    return header, data.reshape(len(body), len(header))
+    data = data.reshape(len(body), len(header))
+    bad = np.argwhere(~np.isfinite(data))
+    if len(bad):
+        line, column = bad[0]
+        raise ValueError(
+            f"{path.name} line {line + 2} holds {body[line][column].strip()!r} "
+            f"({header[column]}): every value must be a finite number"
+        )
+    return header, data
+
+
+def _strict_constant(name: str):
+    raise ValueError(f"config.json holds {name}: every number must be finite (strict JSON)")
+
+
+def _check_weights(weights: np.ndarray) -> None:
+    """Refuse weights that are not a matrix of finite real numbers."""
+    if weights.ndim != 2:
+        raise ValueError(f"policies.npz: weights has {weights.ndim} dimensions, not 2")
+    if weights.dtype.kind not in "fiu":
+        raise ValueError(f"policies.npz: weights are {weights.dtype}, not real numbers")
+    if not np.all(np.isfinite(weights)):
+        row = int(np.argwhere(~np.isfinite(weights))[0][0])
+        raise ValueError(
+            f"policies.npz: the weights of policy {row} are not all finite (NaN or infinite)"
+        )
 
 
 def load_run(path: str | Path) -> RunRecord:
@@ -282,10 +307,11 @@ def load_run(path: str | Path) -> RunRecord:
     if missing:
         raise UserError(f"{path} is not a complete run folder (missing {', '.join(missing)})")
     try:
-        config = json.loads((path / "config.json").read_text())
+        config = json.loads((path / "config.json").read_text(), parse_constant=_strict_constant)
         names, front = _read_csv(path / "front.csv")
         with np.load(path / "policies.npz", allow_pickle=False) as npz:
             weights = npz["weights"]
+            _check_weights(weights)
             if "kind" in npz.files and str(npz["kind"]) == DECISION_VECTOR:
                 policy = None
             else:
@@ -413,23 +439,27 @@ SHARED_SETTINGS = (
 def settings_conflict(configs: list[tuple[Path, dict]]) -> str | None:
     """A one-line description of the first setting on which runs differ, or None.
 
-    Compared: :data:`SHARED_SETTINGS`, the study's name and seed (``config["study"]``), and per
-    algorithm its ``algorithm_options``; a key absent from a config counts as its own value.
-    (Held-out episodes are checked by the report where it reads held-out returns.)
+    Compared among the runs of each environment (a study may mix test problems, which have no
+    episodes or network, with environments): :data:`SHARED_SETTINGS`; among all runs: the
+    study's name and seed (``config["study"]``) and per algorithm its ``algorithm_options``. A
+    key absent from a config counts as its own value. (Held-out episodes are checked by the
+    report where it reads held-out returns.)
     """
-    first: dict[str, tuple[object, Path]] = {}
+    first: dict[tuple, tuple[object, Path]] = {}
     for path, config in configs:
         study = config.get("study") if isinstance(config.get("study"), dict) else {}
-        values = {key: config.get(key) for key in SHARED_SETTINGS}
-        values["study name"] = study.get("name")
-        values["study seed"] = study.get("seed")
-        values[f"{config.get('algorithm')} options"] = config.get("algorithm_options") or {}
+        env = config.get("env_id")
+        values = {(key, env): config.get(key) for key in SHARED_SETTINGS}
+        values[("study name", None)] = study.get("name")
+        values[("study seed", None)] = study.get("seed")
+        options = f"{config.get('algorithm')} options"
+        values[(options, None)] = config.get("algorithm_options") or {}
         for key, value in values.items():
             if key not in first:
                 first[key] = (value, path)
             elif first[key][0] != value:
                 seen, where = first[key]
-                return f"{key}: {seen!r} in {where}, {value!r} in {path}"
+                return f"{key[0]}: {seen!r} in {where}, {value!r} in {path}"
     return None
 
 

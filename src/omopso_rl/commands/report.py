@@ -55,7 +55,8 @@ def add_parser(subparsers) -> None:
         "--videos",
         action="store_true",
         help="also render videos of the extremes and the knee of each algorithm's best trial "
-        "(needs OpenGL through Mesa, see docs/render.md); index.html plays them",
+        "(needs the render extra and OpenGL through Mesa, see docs/render.md); index.html "
+        "plays them",
     )
     parser.add_argument(
         "--force",
@@ -87,6 +88,7 @@ def run(args: argparse.Namespace) -> int:
             hv=args.hv,
             reference_algorithm=args.reference,
             videos=args.videos,
+            force=args.force,
         )
     skipped = len(summary["skipped_runs"])
     note = f", {skipped} skipped" if skipped else ""

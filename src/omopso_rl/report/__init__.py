@@ -34,7 +34,9 @@ import numpy as np
 
 from ..errors import UserError
 from ..indicators import HV_REFERENCE_POINT, HVBounds, normalisation_bounds, reference_front
-from ..render import Rendering, check_opengl
+from ..locks import sibling_lock
+from ..outputs import REPORT_FOLDER, building, check_output, remove_leftovers, writing
+from ..render import Rendering, check_opengl, check_video_writer
 from ..statistics import REFERENCE_ALGORITHM, Observation, json_ready, summarise
 from .figures import BAND, CENTRE, FRONT_SOURCE, best_trial_fronts, draw_figures
 from .interactive import front_html, write_plotly_js
@@ -142,6 +144,7 @@ def build_report(
     videos: bool = False,
     video_rendering: Rendering | None = None,
     progress: bool = True,
+    force: bool = True,
 ) -> dict:
     """Write the whole report of the runs under ``results_dir`` into ``out_dir``; return summary.
 
@@ -151,7 +154,12 @@ def build_report(
     ``reference_algorithm``: the algorithm whose rank-sum tests against the others give Table 1's arrows.
     ``videos``: also render the extremes and the knee of each algorithm's best trial (with
     ``video_rendering``, default :data:`REPORT_RENDERING`); without OpenGL this fails at once,
-    in one line, before anything is written.
+    in one line, before anything is written, as it does without imageio-ffmpeg.
+    ``force``: replace a report folder already at ``out_dir`` (never any other folder).
+
+    The report is built in a temporary folder beside ``out_dir`` and moved into place once
+    complete, under a lock (``.<name>.lock`` beside it): an interruption or a full disk leaves
+    ``out_dir`` as it was, and a second process writing the same report is refused in one line.
     """
     if x_axis not in X_AXES:
         raise UserError(f"x axis must be one of {', '.join(X_AXES)}, not {x_axis!r}")
@@ -159,11 +167,43 @@ def build_report(
         raise UserError(f"returns must be one of {', '.join(RETURNS)}, not {returns!r}")
     if hv not in HV_METHODS:
         raise UserError(f"HV normalisation must be one of {', '.join(HV_METHODS)}, not {hv!r}")
+    rendering = video_rendering or REPORT_RENDERING
+    if videos:
+        check_video_writer(rendering.fmt)
+        check_opengl()
     out_dir = Path(out_dir)
+    with sibling_lock(out_dir, "report"):
+        check_output(out_dir, REPORT_FOLDER, force)  # again: another process may have written it
+        with writing(out_dir):
+            remove_leftovers(out_dir)
+            with building(out_dir) as partial:
+                return _write_report(
+                    results_dir,
+                    partial,
+                    x_axis,
+                    warn,
+                    returns,
+                    hv,
+                    reference_algorithm,
+                    rendering if videos else None,
+                    progress,
+                )
+
+
+def _write_report(
+    results_dir: str | Path,
+    out_dir: Path,
+    x_axis: str,
+    warn: Warn,
+    returns: str,
+    hv: str,
+    reference_algorithm: str,
+    video_rendering: Rendering | None,
+    progress: bool,
+) -> dict:
+    """:func:`build_report`'s work, written into the (new, empty) folder ``out_dir``."""
     runs, skipped = load_results(results_dir, warn)
     held_out_episodes = require_held_out(runs, results_dir) if returns == "held-out" else None
-    if videos:
-        check_opengl()
     objective_names: dict[str, list[str]] = {}
     for run in runs:
         objective_names.setdefault(run.env, run.objective_names)
@@ -199,7 +239,6 @@ def build_report(
                 [final_episodes(r, "training") for r in env_runs],
             )
 
-    out_dir.mkdir(parents=True, exist_ok=True)
     _write_fronts(out_dir / "reference_fronts", references, objective_names)
     if returns != "training":
         _write_fronts(
@@ -246,16 +285,9 @@ def build_report(
         for env, per in best.items()
     }
     rendered = {}
-    if videos:
+    if video_rendering:
         rendered = render_videos(
-            out_dir,
-            runs,
-            best,
-            policies,
-            objective_names,
-            video_rendering or REPORT_RENDERING,
-            progress,
-            warn,
+            out_dir, runs, best, policies, objective_names, video_rendering, progress, warn
         )
     write_plotly_js(out_dir)
     interactive = {

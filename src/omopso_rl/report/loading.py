@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import UserError
-from ..testproblems import maximised
+from ..testproblems import is_test_problem, maximised
 
 Warn = Callable[[str], None]
 
@@ -38,6 +38,7 @@ class RunResult:
     held_out: np.ndarray | None = None  # held-out returns of the final set (rows of front.csv)
     held_out_episodes: int | None = None
     steps: np.ndarray | None = None  # cumulative environment steps at those generations
+    deterministic: bool = False  # a test problem: its held-out returns are its final front
 
     @property
     def final_front(self) -> np.ndarray:
@@ -82,6 +83,10 @@ def _run_result(record) -> RunResult:
 
     evaluations = column("evaluations")
     held_out = record.config.get("held_out") or {}
+    deterministic = is_test_problem(record.config["env_id"])
+    held_out_returns = record.held_out
+    if deterministic and held_out_returns is None:  # no episodes: nothing to draw again
+        held_out_returns = maximised(record.front, record.config)
     return RunResult(
         env=record.config["env_id"],
         algorithm=record.config["algorithm"],
@@ -92,9 +97,10 @@ def _run_result(record) -> RunResult:
         fronts=[maximised(fronts[g], record.config) for g in generations],
         evaluations=evaluations,
         episodes=record.config.get("episodes"),
-        held_out=record.held_out,
+        held_out=held_out_returns,
         held_out_episodes=held_out.get("episodes") if record.held_out is not None else None,
         steps=column("steps"),
+        deterministic=deterministic,
     )
 
 
@@ -173,12 +179,19 @@ def check_one_study(results_dir: Path, records: list) -> None:
         )
 
 
-def require_held_out(runs: list[RunResult], results_dir: str | Path) -> int:
-    """The held-out episodes of every run; a one-line UserError saying how to add missing ones."""
+def require_held_out(runs: list[RunResult], results_dir: str | Path) -> int | None:
+    """The held-out episodes of every run; a one-line UserError saying how to add missing ones.
+
+    Runs of a test problem need none (their final front stands for their held-out returns);
+    None when every run is one.
+    """
     import shlex
 
     missing = [r for r in runs if r.held_out is None]
-    counts = sorted({r.held_out_episodes for r in runs if r.held_out is not None})
+    drawn = [r for r in runs if not r.deterministic and r.held_out is not None]
+    counts = sorted({r.held_out_episodes for r in drawn})
+    if not missing and not counts:
+        return None
     episodes = counts[-1] if counts else 10
     command = f"omopso-rl held-out {shlex.quote(str(results_dir))} --episodes {episodes}"
     if missing:
