@@ -365,3 +365,242 @@ def test_mutated_sensitivity_files_load_or_fail_in_one_line(tmp_path, capsys):
         for job in sensitivity.jobs()[:3]:
             sensitivity.spec(job).check_settings()
     assert valid > 10 and errors > 50  # both outcomes were exercised
+
+
+# --------------------------------------------------------------------------------------------
+# Damaged run folders and study folders
+
+CELLS = ["nan", "inf", "-inf", "1e999", "abc", "", "1+2j", "0x10", "1e308", "-0", "3"]
+CSV_FILES = ("front.csv", "history.csv", "history_fronts.csv", "held_out.csv")
+
+
+def _damage_csv(data: bytes, rng: random.Random) -> bytes:
+    lines = data.decode("utf-8", "replace").splitlines()
+    kind = rng.randrange(5)
+    i = rng.randrange(len(lines))
+    cells = lines[i].split(",")
+    if kind == 0:  # one value
+        cells[rng.randrange(len(cells))] = rng.choice(CELLS)
+    elif kind == 1:  # a value too few
+        cells = cells[:-1]
+    elif kind == 2:  # a value too many
+        cells.append(rng.choice(CELLS))
+    elif kind == 3:  # a line lost
+        del lines[i]
+        return "\n".join(lines).encode()
+    else:  # a line twice
+        lines.insert(i, lines[i])
+        return "\n".join(lines).encode()
+    lines[i] = ",".join(cells)
+    return ("\n".join(lines) + "\n").encode()
+
+
+def _damage_json(data: bytes, rng: random.Random) -> bytes:
+    import json
+
+    try:
+        value = json.loads(data)
+    except ValueError:
+        return data[: rng.randrange(len(data) + 1)]
+    if not isinstance(value, dict) or not value or rng.random() < 0.2:
+        return rng.choice([b"[]", b"null", b'"x"', b"{", data[: len(data) // 2]])
+    key = rng.choice(sorted(value))
+    if rng.random() < 0.3:
+        del value[key]
+    else:
+        value[key] = rng.choice(
+            [None, -1, 0, 1.5, "x", [], {}, [1, 2, 3], True, 1e300, float("nan"), "mo-nope-v0"]
+        )
+    return json.dumps(value).encode()
+
+
+def _damage_npz(path: Path, rng: random.Random) -> None:
+    import numpy as np
+
+    with np.load(path) as npz:
+        arrays = {k: npz[k] for k in npz.files}
+    kind = rng.randrange(6)
+    key = rng.choice(sorted(arrays))
+    if kind == 0:
+        del arrays[key]
+    elif kind == 1:
+        arrays["weights"] = arrays["weights"][:, :-1]
+    elif kind == 2:
+        arrays["weights"] = arrays["weights"][:-1]
+    elif kind == 3:
+        arrays[key] = np.array(rng.choice([np.nan, -1, 0, 7, 1e300]))
+    elif kind == 4:
+        arrays["weights"] = arrays["weights"].astype(rng.choice([complex, str, bool, np.float32]))
+    else:
+        arrays[key] = np.array(rng.choice(["x", "tanh", "box"]))
+    np.savez(path, **arrays)
+
+
+def damage_run(folder: Path, rng: random.Random) -> str:
+    """One random damage to the run folder ``folder``; what it was, for messages."""
+    names = sorted(p.name for p in folder.iterdir())
+    name = rng.choice(names)
+    path = folder / name
+    kind = rng.randrange(10)
+    if kind == 0:
+        path.unlink()
+        return f"{name} removed"
+    if kind == 1:
+        data = path.read_bytes()
+        path.write_bytes(data[: rng.randrange(len(data) + 1)])
+        return f"{name} truncated"
+    if kind == 2:
+        path.write_bytes(bytes(rng.randrange(256) for _ in range(rng.randrange(1, 64))))
+        return f"{name} garbage"
+    if name in CSV_FILES:
+        path.write_bytes(_damage_csv(path.read_bytes(), rng))
+        return f"{name} edited"
+    if name == "config.json":
+        path.write_bytes(_damage_json(path.read_bytes(), rng))
+        return f"{name} edited"
+    if name == "policies.npz":
+        _damage_npz(path, rng)
+        return f"{name} edited"
+    path.write_bytes(b"")
+    return f"{name} emptied"
+
+
+def _copy(source: Path, target: Path) -> Path:
+    import shutil
+
+    shutil.copytree(source, target)
+    return target
+
+
+def _command(argv: list[str], capsys) -> tuple[object, str]:
+    try:
+        code = main([str(a) for a in argv])
+    except SystemExit as exit_:
+        code = exit_.code
+    except Exception as error:  # a traceback in the real program
+        code = f"{type(error).__name__}: {error}"
+    return code, capsys.readouterr().err
+
+
+def test_damaged_run_folders_load_or_fail_in_one_line(paths, tmp_path, capsys):
+    """``evaluate`` and ``held-out`` on a damaged copy of a real run folder: the run is read, or
+    one error line naming the folder, never a traceback."""
+    from omopso_rl.runfolder import load_run
+
+    rng = random.Random(7)
+    valid = errors = 0
+    failures = []
+    for k in range(120):
+        folder = _copy(paths["run"], tmp_path / f"r{k}")
+        what = damage_run(folder, rng)
+        try:
+            load_run(folder)
+            valid += 1
+            continue_ok = True
+        except UserError as error:
+            message = str(error)
+            if "\n" in message or str(folder) not in message:
+                failures.append(f"{what}: {message!r}")
+            errors += 1
+            continue_ok = False
+        except Exception as error:
+            failures.append(f"{what}: {type(error).__name__}: {error}")
+            continue
+        if k % 6:
+            continue
+        code, err = _command(["evaluate", folder, "--episodes", "1", "--workers", "1"], capsys)
+        lines = err.strip().splitlines()
+        if continue_ok and code not in (0, 2) or not continue_ok and code != 2:
+            failures.append(f"{what}: evaluate exit {code}, {err!r}")
+        elif code == 2 and (len(lines) != 1 or "Traceback" in err):
+            failures.append(f"{what}: evaluate {err!r}")
+        code, err = _command(["held-out", folder, "--episodes", "1", "--force", "--quiet"], capsys)
+        errors_ = [line for line in err.splitlines() if line.startswith("omopso-rl: error:")]
+        if not isinstance(code, int) or "Traceback" in err or (code != 0 and not errors_):
+            failures.append(f"{what}: held-out exit {code}, {err!r}")
+    assert not failures, "\n".join(failures[:20])
+    assert valid > 5 and errors > 60  # both outcomes were exercised
+
+
+@pytest.fixture(scope="module")
+def small_study(tmp_path_factory):
+    """A small synthetic study (two algorithms, two trials, held-out returns)."""
+    import json
+    import sys
+
+    sys.path.insert(0, str(Path(__file__).parent))
+    from test_report import write_synthetic_run
+
+    root = tmp_path_factory.mktemp("small-study") / "study"
+    for algorithm in ("omopso", "nsga2"):
+        for trial in range(2):
+            write_synthetic_run(root, "mo-swimmer-v5", algorithm, trial)
+    (root / "study.json").write_text(json.dumps({"identity": {"name": "s", "trials": 2}}))
+    (root / "budgets.csv").write_text("env,algorithm,trial,evaluations\n")
+    return root
+
+
+def damage_study(root: Path, rng: random.Random) -> str:
+    """One random damage to a study folder: a run's file, study.json, or files removed."""
+    kind = rng.randrange(8)
+    if kind == 0:
+        (root / "study.json").write_bytes(_damage_json((root / "study.json").read_bytes(), rng))
+        return "study.json edited"
+    if kind == 1:
+        (root / "study.json").write_bytes(bytes(rng.randrange(256) for _ in range(20)))
+        return "study.json garbage"
+    if kind == 2:
+        runs = sorted(p for p in (root / "runs").rglob("trial_*"))
+        for run in rng.sample(runs, rng.randint(1, len(runs))):
+            (run / "config.json").unlink()
+        return "config.json of some runs removed"
+    runs = sorted(p for p in (root / "runs").rglob("trial_*"))
+    descriptions = []
+    for run in rng.sample(runs, rng.randint(1, 2)):
+        descriptions.append(f"{run.relative_to(root)}: {damage_run(run, rng)}")
+    return "; ".join(descriptions)
+
+
+def test_damaged_study_folders_report_or_fail_in_one_line(small_study, tmp_path, capsys):
+    """``report`` of a damaged study: a report (damaged runs skipped, each with one warning)
+    or one error line, never a traceback, and never a half-written report folder."""
+    from omopso_rl.report.loading import load_results
+
+    rng = random.Random(11)
+    reported = refused = skipped = 0
+    failures = []
+    for k in range(80):
+        root = _copy(small_study, tmp_path / f"s{k}")
+        what = damage_study(root, rng)
+        warnings: list[str] = []
+        try:
+            load_results(root, warn=warnings.append)
+            skipped += bool(warnings)
+        except UserError as error:
+            refused += 1
+            if "\n" in str(error):
+                failures.append(f"{what}: {error!r}")
+        except Exception as error:
+            failures.append(f"{what}: {type(error).__name__}: {error}")
+            continue
+        if k % 10:  # the whole report (figures and page included) on every tenth
+            continue
+        out = tmp_path / f"report{k}"
+        returns = ["--returns", "training"] if k % 8 else []
+        code, err = _command(["report", root, "--out", out, *returns], capsys)
+        lines = err.strip().splitlines()
+        if code == 0:
+            reported += 1
+            if not all(line.startswith("omopso-rl: warning:") for line in lines):
+                failures.append(f"{what}: report exit 0, {err!r}")
+            if not (out / "index.html").is_file():
+                failures.append(f"{what}: report exit 0 without index.html")
+        elif code == 2 and len(lines) >= 1 and lines[-1].startswith("omopso-rl: error:"):
+            if "Traceback" in err or not all("omopso-rl: " in line for line in lines):
+                failures.append(f"{what}: report {err!r}")
+            if out.exists():
+                failures.append(f"{what}: a refused report left {out}")
+        else:
+            failures.append(f"{what}: report exit {code}, {err!r}")
+    assert not failures, "\n".join(failures[:20])
+    assert reported >= 3 and refused >= 3 and skipped >= 20  # every outcome was exercised

@@ -281,6 +281,12 @@ def _read_csv(path: Path) -> tuple[list[str], np.ndarray]:
     return header, data
 
 
+def _check_integers(values: np.ndarray) -> None:
+    """Refuse counts (generations, evaluations...) that are not whole numbers."""
+    if not np.all((values == np.round(values)) & (np.abs(values) < 2.0**53)):
+        raise ValueError("a generation or count in history.csv or history_fronts.csv is no integer")
+
+
 def _strict_constant(name: str):
     raise ValueError(f"config.json holds {name}: every number must be finite (strict JSON)")
 
@@ -320,11 +326,13 @@ def load_run(path: str | Path) -> RunRecord:
                 )
             policies_env = str(npz["env_id"]) if "env_id" in npz.files else None
         header, table = _read_csv(path / "history.csv")
+        _check_integers(table[:, [i for i, n in enumerate(header) if n != "wall_time_s"]])
         history = {
             name: table[:, i] if name == "wall_time_s" else table[:, i].astype(np.int64)
             for i, name in enumerate(header)
         }
         fronts_header, fronts_table = _read_csv(path / "history_fronts.csv")
+        _check_integers(fronts_table[:, :1])
         generations = fronts_table[:, 0].astype(int)
         history_fronts = {
             int(g): fronts_table[generations == g, 1:] for g in np.unique(generations)
@@ -388,6 +396,17 @@ def check_config(
         value = config.get(key, 1)
         if not _is_int(value) or value < 0:
             raise ValueError(f"config.json: {key} must be a non-negative integer, got {value!r}")
+    if "held_out" in config:
+        held_out = config["held_out"]
+        episodes = held_out.get("episodes") if isinstance(held_out, dict) else None
+        seed = held_out.get("seed") if isinstance(held_out, dict) else None
+        if not _is_int(episodes) or episodes < 1 or (seed is not None and not _is_int(seed)):
+            raise ValueError(
+                "config.json: held_out must be an object with a positive integer episodes "
+                f"and an integer seed, got {held_out!r}"
+            )
+    if "study" in config and not isinstance(config["study"], dict):
+        raise ValueError(f"config.json: study must be an object, got {config['study']!r}")
     if policies_env is not None and policies_env != config["env_id"]:
         raise ValueError(
             f"config.json names env_id {config['env_id']!r}, policies.npz {policies_env!r}"
