@@ -43,13 +43,15 @@ def test_batched_forward_equals_per_policy_forward():
     batched = spec.logits(spec.unflatten(weights), obs)
     for i in range(3):
         single = spec.logits(spec.unflatten(weights[i]), obs[i])
-        np.testing.assert_allclose(batched[i], single, rtol=1e-12)
+        # the same BLAS product per slice; atol for an entry that cancels to near 0, where a
+        # kernel of another summation order would differ by ~1e-16 (values are O(1))
+        np.testing.assert_allclose(batched[i], single, rtol=1e-12, atol=1e-12)
     # a hand-written forward pass of policy 0
     h = obs[0]
     for k, (w, b) in enumerate(spec.unflatten(weights[0])):
         h = h @ w + b
         h = np.tanh(h) if k < 3 else h
-    np.testing.assert_allclose(batched[0], h, rtol=1e-12)
+    np.testing.assert_allclose(batched[0], h, rtol=1e-12, atol=1e-12)
 
 
 def test_continuous_actions_are_scaled_sigmoid_within_bounds():

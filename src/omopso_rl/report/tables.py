@@ -63,7 +63,9 @@ def returns_caption(summary: dict) -> str | None:
     returns = summary.get("returns")
     if returns is None:
         return None
-    if returns == "held-out":
+    if returns == "held-out" and summary.get("held_out_episodes") is None:
+        text = "Held-out returns: test problems only, each run's final front (no episodes to draw)."
+    elif returns == "held-out":
         text = (
             "Held-out returns: each run's final set re-evaluated on "
             f"{summary.get('held_out_episodes')} held-out episodes, its non-dominated subset."
