@@ -172,22 +172,21 @@ def build_report(
         check_video_writer(rendering.fmt)
         check_opengl()
     out_dir = Path(out_dir)
-    with sibling_lock(out_dir, "report"):
+    with sibling_lock(out_dir, "report"), writing(out_dir):
+        remove_leftovers(out_dir)  # of an interrupted report: it may put the old one back
         check_output(out_dir, REPORT_FOLDER, force)  # again: another process may have written it
-        with writing(out_dir):
-            remove_leftovers(out_dir)
-            with building(out_dir) as partial:
-                return _write_report(
-                    results_dir,
-                    partial,
-                    x_axis,
-                    warn,
-                    returns,
-                    hv,
-                    reference_algorithm,
-                    rendering if videos else None,
-                    progress,
-                )
+        with building(out_dir) as partial:
+            return _write_report(
+                results_dir,
+                partial,
+                x_axis,
+                warn,
+                returns,
+                hv,
+                reference_algorithm,
+                rendering if videos else None,
+                progress,
+            )
 
 
 def _write_report(
