@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import UserError
+from .outputs import PARTIAL_MARK, move_into_place
 from .policies import OPTIONAL_FIELDS, PolicySpec
 from .testproblems import DECISION_VECTOR
 
@@ -38,7 +39,6 @@ HISTORY_COLUMNS = (
 )
 # Files a run folder may hold besides RUN_FILES (``--force`` recognises a run folder by them).
 OPTIONAL_FILES = ("front.png", "held_out.csv")
-PARTIAL_MARK = ".partial-"
 HELD_OUT_FILE = "held_out.csv"  # present when config.json has a "held_out" entry
 
 
@@ -244,14 +244,7 @@ def _write_run(path: Path, record: RunRecord) -> Path:
         for child in partial.iterdir():
             with open(child, "rb") as handle:
                 os.fsync(handle.fileno())
-        if path.exists():
-            old = path.with_name(f".{path.name}.replaced")
-            shutil.rmtree(old, ignore_errors=True)
-            path.rename(old)
-            partial.rename(path)
-            shutil.rmtree(old, ignore_errors=True)
-        else:
-            partial.rename(path)
+        move_into_place(partial, path)
     except BaseException:
         shutil.rmtree(partial, ignore_errors=True)
         raise
@@ -264,13 +257,51 @@ def spec_options(spec: PolicySpec) -> dict:
 
 
 def _read_csv(path: Path) -> tuple[list[str], np.ndarray]:
+    """Header and body of one of the folder's CSV files; every value a finite real number."""
     with open(path, newline="") as handle:
         rows = list(csv.reader(handle))
     if not rows:
         raise ValueError(f"{path.name} is empty")
     header, body = rows[0], rows[1:]
+    for line, row in enumerate(body, start=2):
+        if len(row) != len(header):
+            raise ValueError(
+                f"{path.name} line {line} has {len(row)} values where the header names "
+                f"{len(header)}"
+            )
     data = np.array([[float(v) for v in row] for row in body], dtype=np.float64)
-    return header, data.reshape(len(body), len(header))
+    data = data.reshape(len(body), len(header))
+    bad = np.argwhere(~np.isfinite(data))
+    if len(bad):
+        line, column = bad[0]
+        raise ValueError(
+            f"{path.name} line {line + 2} holds {body[line][column].strip()!r} "
+            f"({header[column]}): every value must be a finite number"
+        )
+    return header, data
+
+
+def _check_integers(values: np.ndarray) -> None:
+    """Refuse counts (generations, evaluations...) that are not whole numbers."""
+    if not np.all((values == np.round(values)) & (np.abs(values) < 2.0**53)):
+        raise ValueError("a generation or count in history.csv or history_fronts.csv is no integer")
+
+
+def _strict_constant(name: str):
+    raise ValueError(f"config.json holds {name}: every number must be finite (strict JSON)")
+
+
+def _check_weights(weights: np.ndarray) -> None:
+    """Refuse weights that are not a matrix of finite real numbers."""
+    if weights.ndim != 2:
+        raise ValueError(f"policies.npz: weights has {weights.ndim} dimensions, not 2")
+    if weights.dtype.kind not in "fiu":
+        raise ValueError(f"policies.npz: weights are {weights.dtype}, not real numbers")
+    if not np.all(np.isfinite(weights)):
+        row = int(np.argwhere(~np.isfinite(weights))[0][0])
+        raise ValueError(
+            f"policies.npz: the weights of policy {row} are not all finite (NaN or infinite)"
+        )
 
 
 def load_run(path: str | Path) -> RunRecord:
@@ -282,10 +313,11 @@ def load_run(path: str | Path) -> RunRecord:
     if missing:
         raise UserError(f"{path} is not a complete run folder (missing {', '.join(missing)})")
     try:
-        config = json.loads((path / "config.json").read_text())
+        config = json.loads((path / "config.json").read_text(), parse_constant=_strict_constant)
         names, front = _read_csv(path / "front.csv")
         with np.load(path / "policies.npz", allow_pickle=False) as npz:
             weights = npz["weights"]
+            _check_weights(weights)
             if "kind" in npz.files and str(npz["kind"]) == DECISION_VECTOR:
                 policy = None
             else:
@@ -294,11 +326,13 @@ def load_run(path: str | Path) -> RunRecord:
                 )
             policies_env = str(npz["env_id"]) if "env_id" in npz.files else None
         header, table = _read_csv(path / "history.csv")
+        _check_integers(table[:, [i for i, n in enumerate(header) if n != "wall_time_s"]])
         history = {
             name: table[:, i] if name == "wall_time_s" else table[:, i].astype(np.int64)
             for i, name in enumerate(header)
         }
         fronts_header, fronts_table = _read_csv(path / "history_fronts.csv")
+        _check_integers(fronts_table[:, :1])
         generations = fronts_table[:, 0].astype(int)
         history_fronts = {
             int(g): fronts_table[generations == g, 1:] for g in np.unique(generations)
@@ -373,6 +407,17 @@ def check_config(
         value = config.get(key, 1)
         if not _is_int(value) or value < 0:
             raise ValueError(f"config.json: {key} must be a non-negative integer, got {value!r}")
+    if "held_out" in config:
+        held_out = config["held_out"]
+        episodes = held_out.get("episodes") if isinstance(held_out, dict) else None
+        seed = held_out.get("seed") if isinstance(held_out, dict) else None
+        if not _is_int(episodes) or episodes < 1 or (seed is not None and not _is_int(seed)):
+            raise ValueError(
+                "config.json: held_out must be an object with a positive integer episodes "
+                f"and an integer seed, got {held_out!r}"
+            )
+    if "study" in config and not isinstance(config["study"], dict):
+        raise ValueError(f"config.json: study must be an object, got {config['study']!r}")
     if policies_env is not None and policies_env != config["env_id"]:
         raise ValueError(
             f"config.json names env_id {config['env_id']!r}, policies.npz {policies_env!r}"
@@ -424,23 +469,27 @@ SHARED_SETTINGS = (
 def settings_conflict(configs: list[tuple[Path, dict]]) -> str | None:
     """A one-line description of the first setting on which runs differ, or None.
 
-    Compared: :data:`SHARED_SETTINGS`, the study's name and seed (``config["study"]``), and per
-    algorithm its ``algorithm_options``; a key absent from a config counts as its own value.
-    (Held-out episodes are checked by the report where it reads held-out returns.)
+    Compared among the runs of each environment (a study may mix test problems, which have no
+    episodes or network, with environments): :data:`SHARED_SETTINGS`; among all runs: the
+    study's name and seed (``config["study"]``) and per algorithm its ``algorithm_options``. A
+    key absent from a config counts as its own value. (Held-out episodes are checked by the
+    report where it reads held-out returns.)
     """
-    first: dict[str, tuple[object, Path]] = {}
+    first: dict[tuple, tuple[object, Path]] = {}
     for path, config in configs:
         study = config.get("study") if isinstance(config.get("study"), dict) else {}
-        values = {key: config.get(key) for key in SHARED_SETTINGS}
-        values["study name"] = study.get("name")
-        values["study seed"] = study.get("seed")
-        values[f"{config.get('algorithm')} options"] = config.get("algorithm_options") or {}
+        env = config.get("env_id")
+        values = {(key, env): config.get(key) for key in SHARED_SETTINGS}
+        values[("study name", None)] = study.get("name")
+        values[("study seed", None)] = study.get("seed")
+        options = f"{config.get('algorithm')} options"
+        values[(options, None)] = config.get("algorithm_options") or {}
         for key, value in values.items():
             if key not in first:
                 first[key] = (value, path)
             elif first[key][0] != value:
                 seen, where = first[key]
-                return f"{key}: {seen!r} in {where}, {value!r} in {path}"
+                return f"{key[0]}: {seen!r} in {where}, {value!r} in {path}"
     return None
 
 

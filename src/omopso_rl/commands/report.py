@@ -62,7 +62,8 @@ def add_parser(subparsers) -> None:
         "--videos",
         action="store_true",
         help="also render videos of the extremes and the knee of each algorithm's best trial "
-        "(needs OpenGL through Mesa, see docs/render.md); index.html plays them",
+        "(needs the render extra and OpenGL through Mesa, see docs/render.md); index.html "
+        "plays them",
     )
     parser.add_argument(
         "--force",
@@ -95,6 +96,7 @@ def run(args: argparse.Namespace) -> int:
             reference_algorithm=args.reference,
             videos=args.videos,
             test=args.test,
+            force=args.force,
         )
     skipped = len(summary["skipped_runs"])
     note = f", {skipped} skipped" if skipped else ""

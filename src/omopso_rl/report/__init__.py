@@ -37,9 +37,11 @@ import numpy as np
 
 from ..errors import UserError
 from ..indicators import HV_REFERENCE_POINT, HVBounds, normalisation_bounds, reference_front
+from ..locks import sibling_lock
 from ..opengl import check_opengl
+from ..outputs import REPORT_FOLDER, building, check_output, remove_leftovers, writing
 from ..plots import display_name
-from ..render import Rendering
+from ..render import Rendering, check_video_writer
 from ..statistics import REFERENCE_ALGORITHM, TESTS, Observation, json_ready, summarise
 from .budget import budget_fractions, run_costs, write_budget_tables
 from .figures import BAND, CENTRE, FRONT_SOURCE, best_trial_fronts, draw_figures
@@ -157,6 +159,7 @@ def build_report(
     video_rendering: Rendering | None = None,
     progress: bool = True,
     test: str | None = None,
+    force: bool = True,
 ) -> dict:
     """Write the whole report of the runs under ``results_dir`` into ``out_dir``; return summary.
 
@@ -168,7 +171,12 @@ def build_report(
     None: the signed-rank test for a paired study, the rank-sum test otherwise.
     ``videos``: also render the extremes and the knee of each algorithm's best trial (with
     ``video_rendering``, default :data:`REPORT_RENDERING`); without OpenGL this fails at once,
-    in one line, before anything is written.
+    in one line, before anything is written, as it does without imageio-ffmpeg.
+    ``force``: replace a report folder already at ``out_dir`` (never any other folder).
+
+    The report is built in a temporary folder beside ``out_dir`` and moved into place once
+    complete, under a lock (``.<name>.lock`` beside it): an interruption or a full disk leaves
+    ``out_dir`` as it was, and a second process writing the same report is refused in one line.
     """
     if x_axis not in X_AXES:
         raise UserError(f"x axis must be one of {', '.join(X_AXES)}, not {x_axis!r}")
@@ -176,14 +184,47 @@ def build_report(
         raise UserError(f"returns must be one of {', '.join(RETURNS)}, not {returns!r}")
     if hv not in HV_METHODS:
         raise UserError(f"HV normalisation must be one of {', '.join(HV_METHODS)}, not {hv!r}")
+    rendering = video_rendering or REPORT_RENDERING
+    if videos:
+        check_video_writer(rendering.fmt)
+        check_opengl()
     out_dir = Path(out_dir)
     if test is not None and test not in TESTS:
         raise UserError(f"test must be one of {', '.join(TESTS)}, not {test!r}")
+    with sibling_lock(out_dir, "report"), writing(out_dir):
+        remove_leftovers(out_dir)  # of an interrupted report: it may put the old one back
+        check_output(out_dir, REPORT_FOLDER, force)  # again: another process may have written it
+        with building(out_dir) as partial:
+            return _write_report(
+                results_dir,
+                partial,
+                x_axis,
+                warn,
+                returns,
+                hv,
+                reference_algorithm,
+                rendering if videos else None,
+                progress,
+                test,
+            )
+
+
+def _write_report(
+    results_dir: str | Path,
+    out_dir: Path,
+    x_axis: str,
+    warn: Warn,
+    returns: str,
+    hv: str,
+    reference_algorithm: str,
+    video_rendering: Rendering | None,
+    progress: bool,
+    test: str | None,
+) -> dict:
+    """:func:`build_report`'s work, written into the (new, empty) folder ``out_dir``."""
     runs, skipped = load_results(results_dir, warn)
     paired, test = choose_test(runs, test)
     held_out_episodes = require_held_out(runs, results_dir) if returns == "held-out" else None
-    if videos:
-        check_opengl()
     objective_names: dict[str, list[str]] = {}
     for run in runs:
         objective_names.setdefault(run.env, run.objective_names)
@@ -219,7 +260,6 @@ def build_report(
                 [final_episodes(r, "training") for r in env_runs],
             )
 
-    out_dir.mkdir(parents=True, exist_ok=True)
     _write_fronts(out_dir / "reference_fronts", references, objective_names)
     if returns != "training":
         _write_fronts(
@@ -268,16 +308,9 @@ def build_report(
         for env, per in best.items()
     }
     rendered = {}
-    if videos:
+    if video_rendering:
         rendered = render_videos(
-            out_dir,
-            runs,
-            best,
-            policies,
-            objective_names,
-            video_rendering or REPORT_RENDERING,
-            progress,
-            warn,
+            out_dir, runs, best, policies, objective_names, video_rendering, progress, warn
         )
     write_plotly_js(out_dir)
     interactive = {
