@@ -166,26 +166,33 @@ def test_indicators_csv_has_every_generation_and_matches_pymoo(report):
 
 
 def test_table_marks_and_arrows(report):
+    # Each row's arrow says whether that row's algorithm beats the reference (OMOPSO-RL):
+    # NSGA-II (best everywhere) ↑, MOEA/D (worst) ↓, the reference row none and tagged.
     markdown = (report / "table.md").read_text()
-    lines = [line for line in markdown.splitlines() if "NSGA-II" in line]
+    rows = [line for line in markdown.splitlines() if line.startswith("|")]
+    lines = [line for line in rows if "NSGA-II" in line]
     assert len(lines) == len(ENVIRONMENTS)
-    assert all(line.count("**") == 6 and line.count("↓") == 3 for line in lines)
-    moead = [line for line in markdown.splitlines() if "MOEA/D" in line]
-    assert all(line.count("↑") == 3 and "**" not in line for line in moead)
-    omopso = [line for line in markdown.splitlines() if "OMOPSO-RL" in line]
+    assert all(line.count("**") == 6 and line.count("↑") == 3 for line in lines)
+    moead = [line for line in rows if "MOEA/D" in line]
+    assert all(line.count("↓") == 3 and "**" not in line for line in moead)
+    omopso = [line for line in rows if "OMOPSO-RL" in line]
     assert all(line.count("_") >= 6 and not any(a in line for a in "↑↓↔") for line in omopso)
+    assert all("OMOPSO-RL (reference)" in line for line in omopso)
     latex = (report / "table.tex").read_text()
     assert latex.count("\\textbf{") == 3 * len(ENVIRONMENTS)
-    assert latex.count("\\textcolor{gray}{") == 3 * len(ENVIRONMENTS)
+    assert latex.count("\\textit{") == 3 * len(ENVIRONMENTS)
+    assert latex.count("$\\uparrow$") == 3 * len(ENVIRONMENTS)
     assert "\\begin{tabular}" in latex and "\\end{tabular}" in latex
     table = read_rows(report / "table.csv")
     assert len(table) == len(ENVIRONMENTS) * len(RADIUS) * 3
     marks = {
-        (r["env"], r["algorithm"], r["indicator"]): (r["mark"], r["vs_reference"]) for r in table
+        (r["env"], r["algorithm"], r["indicator"]): (r["mark"], r["row_vs_reference"])
+        for r in table
     }
-    assert marks[("mo-hopper-v5", "nsga2", "hv")] == ("best", "worse")
+    assert marks[("mo-hopper-v5", "nsga2", "hv")] == ("best", "better")
     assert marks[("mo-hopper-v5", "omopso", "gd_plus")] == ("second", "")
-    assert marks[("mo-swimmer-v5", "moead", "igd_plus")] == ("", "better")
+    assert marks[("mo-swimmer-v5", "moead", "igd_plus")] == ("", "worse")
+    assert {r["reference"] for r in table} == {"omopso"}
 
 
 def test_summary_holds_ranks_tests_and_reference_fronts(report):
@@ -226,9 +233,9 @@ def test_every_figure_is_written_and_linked(report):
 
 
 def test_table_carries_each_tests_p_value_and_effect_size(report):
-    # table.csv's a12 of every non-reference cell equals the share of (reference trial, other
-    # trial) pairs the reference wins (ties half), counted here from final_indicators.csv; the
-    # page shows it and the p-value as the cell's tooltip.
+    # table.csv's a12_row of every non-reference cell equals the share of (row trial,
+    # reference trial) pairs the row wins (ties half), counted here from final_indicators.csv;
+    # the page shows it and the p-value as the cell's tooltip and in the table of tests.
     with open(report / "final_indicators.csv") as handle:
         finals = list(csv.DictReader(handle))
     with open(report / "table.csv") as handle:
@@ -239,7 +246,7 @@ def test_table_carries_each_tests_p_value_and_effect_size(report):
     checked = 0
     for row in rows:
         if row["algorithm"] == reference:
-            assert row["p_value"] == row["a12"] == ""
+            assert row["p_value"] == row["a12_row"] == ""
             continue
 
         def values(algorithm, row=row):
@@ -251,12 +258,14 @@ def test_table_carries_each_tests_p_value_and_effect_size(report):
             ]
 
         sign = 1.0 if row["indicator"] == "hv" else -1.0
-        pairs = [sign * (r - o) for r in values(reference) for o in values(row["algorithm"])]
+        pairs = [sign * (o - r) for r in values(reference) for o in values(row["algorithm"])]
         expected = (sum(d > 0 for d in pairs) + 0.5 * sum(d == 0 for d in pairs)) / len(pairs)
-        assert float(row["a12"]) == pytest.approx(expected)
+        assert float(row["a12_row"]) == pytest.approx(expected)
         p_value = float(row["p_value"])
         assert 0 < p_value <= 1
-        assert f'title="p = {p_value:.3g}, A12 = {expected:.2f}"' in page
+        shown = "< 0.001" if p_value < 0.001 else f"{p_value:.3f}"
+        assert f'title="vs reference: p = {shown}, A12 = {expected:.2f}"' in page
+        assert (row["row_vs_reference"] == "better") == (p_value < 0.05 and expected > 0.5)
         checked += 1
     assert checked > 0
 
@@ -560,7 +569,7 @@ def test_report_arrows_follow_the_chosen_reference(study, tmp_path):
     for cells in summary["hv"]["cells"].values():
         assert cells["nsga2"]["vs_reference"] is None
         assert cells["omopso"]["vs_reference"] in ("better", "worse", "tie")
-    assert "NSGA-II significantly" in (out / "index.html").read_text()
+    assert "significantly better than NSGA-II" in (out / "index.html").read_text()
     assert "NSGA-II significantly" in (out / "table.tex").read_text()
 
 

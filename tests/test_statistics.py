@@ -147,8 +147,12 @@ def test_summary_marks_arrows_and_ranks_on_a_constructed_case():
         cells = summary[indicator]["cells"]["env_a"]
         assert cells["nsga2"]["mark"] == "best" and cells["omopso"]["mark"] == "second"
         assert cells["moead"]["mark"] is None
-        assert cells["nsga2"]["vs_reference"] == "worse" and cells["nsga2"]["arrow"] == "↓"
-        assert cells["moead"]["vs_reference"] == "better" and cells["moead"]["arrow"] == "↑"
+        # vs_reference: the reference's side; row_vs_reference and the arrow: the row's side.
+        assert cells["nsga2"]["vs_reference"] == "worse" and cells["nsga2"]["arrow"] == "↑"
+        assert cells["nsga2"]["row_vs_reference"] == "better"
+        assert cells["moead"]["vs_reference"] == "better" and cells["moead"]["arrow"] == "↓"
+        assert cells["moead"]["row_vs_reference"] == "worse"
+        assert cells["moead"]["a12_row"] == 0.0 and cells["nsga2"]["a12_row"] == 1.0
         assert cells["omopso"]["vs_reference"] is None and cells["omopso"]["n"] == 5
         # Fully separated samples: the reference wins every pair against moead, none against
         # nsga2, and the exact two-sided p is 2 / C(10, 5).
@@ -263,7 +267,7 @@ def test_stats_command_reports_bad_input_on_one_line(tmp_path, capsys):
 
 def test_reference_algorithm_can_be_chosen():
     # omopso-plus better than omopso in every trial; with omopso-plus as the reference the
-    # arrow in omopso's cell says the reference is better, and omopso-plus has none.
+    # arrow in omopso's cell says omopso is worse than it (↓), and omopso-plus has none.
     observations = [
         Observation("env_a", algorithm, str(trial), "hv", value + 0.01 * trial)
         for trial in range(5)
@@ -274,5 +278,6 @@ def test_reference_algorithm_can_be_chosen():
     chosen = summarise(observations, reference="omopso-plus")
     cells = chosen["hv"]["cells"]["env_a"]
     assert chosen["reference_algorithm"] == "omopso-plus"
-    assert cells["omopso"]["vs_reference"] == "better" and cells["omopso"]["arrow"] == "↑"
+    assert cells["omopso"]["vs_reference"] == "better" and cells["omopso"]["arrow"] == "↓"
+    assert cells["omopso"]["row_vs_reference"] == "worse"
     assert cells["omopso-plus"]["vs_reference"] is None

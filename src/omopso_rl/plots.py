@@ -85,6 +85,17 @@ def save_figure(fig: Figure, path: str | Path) -> list[Path]:
     return targets
 
 
+# The reference front: rings that the algorithms' markers sit in, visible around them.
+REFERENCE_STYLE = {
+    "marker": "o",
+    "s": 60,
+    "facecolors": "none",
+    "edgecolors": "0.3",
+    "linewidths": 1.0,
+    "alpha": 0.9,
+}
+
+
 def _scatter_matrix(
     axes: np.ndarray,
     fronts: Mapping[str, np.ndarray],
@@ -138,11 +149,11 @@ def _front_axes(
     fig, axes = plt.subplots(m - 1, m - 1, figsize=(size, size), squeeze=False)
     _scatter_matrix(axes, fronts, objective_names, styles)
     if title:
-        fig.suptitle(title)
+        fig.suptitle(title, fontsize=10)
     fig.tight_layout()
     handles, labels = axes[0, 0].get_legend_handles_labels()
-    if legend and handles:
-        fig.legend(handles, labels, loc="upper right", fontsize=9, frameon=False)
+    if legend and handles:  # in the empty upper triangle, clear of the title
+        axes[0, m - 2].legend(handles, labels, loc="center", fontsize=9, frameon=False)
     return fig
 
 
@@ -177,7 +188,7 @@ def plot_fronts_overlay(
 ) -> list[Path]:
     """Fronts of several algorithms on one environment, overlaid (keys: algorithm ids).
 
-    The reference front, if given, is drawn underneath in light grey.
+    The reference front, if given, is drawn underneath as dark grey rings.
     """
     styles = _algorithm_style(list(fronts))
     labelled = {
@@ -185,8 +196,8 @@ def plot_fronts_overlay(
     }
     labelled_styles = {display_name(a): s for a, s in styles.items()}
     if reference_front is not None and len(reference_front):
-        labelled = {"reference": np.asarray(reference_front, dtype=float), **labelled}
-        labelled_styles["reference"] = {"color": "0.75", "marker": "o", "s": 40, "alpha": 0.5}
+        labelled = {"reference front": np.asarray(reference_front, dtype=float), **labelled}
+        labelled_styles["reference front"] = REFERENCE_STYLE
     fig = _front_axes(labelled, list(objective_names), title, labelled_styles, legend=True)
     return save_figure(fig, path)
 

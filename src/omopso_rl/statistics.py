@@ -15,6 +15,12 @@ Input is a long-form table, one row per (env, algorithm, trial, indicator) with 
   ``"worse"`` (↓) where it is significantly worse and ``"tie"`` (↔) otherwise; the direction
   follows the U statistic and the indicator's sense (HV higher is better, IGD+/GD+ lower).
   It is None for the reference itself, and where either side has fewer than two trials.
+  ``row_vs_reference`` is the same outcome seen from the cell's own algorithm (``"better"``:
+  this algorithm is significantly better than the reference), and the cell's ``arrow`` shows
+  it: ↑ better, ↓ worse, ↔ no significant difference; ``a12_row`` is 1 - ``a12``.
+- Winner against all: the best mean of each environment and indicator is tested against every
+  other algorithm, Holm-corrected (:mod:`omopso_rl.winner_tests`): ``vs_winner`` and ``p_holm``
+  per cell, ``winners[env]`` = {"winner", "beats_all"} per indicator.
   Each such cell also holds the test's ``p_value`` and ``a12``, the Vargha-Delaney effect size
   of the reference over that algorithm: the probability that a reference run is better than
   one of the other's, ties counted half (0.5 = no effect; at 5 trials against 5 a two-sided
@@ -43,11 +49,19 @@ from scipy import stats
 from .algorithms.registry import ALGORITHMS
 from .errors import UserError
 from .indicators import HIGHER_IS_BETTER, INDICATOR_NAMES
+from .winner_tests import winner_tests
 
 ALPHA = 0.05
 REFERENCE_ALGORITHM = "omopso"
 ALGORITHM_ORDER: tuple[str, ...] = tuple(ALGORITHMS)
 ARROWS: dict[str | None, str] = {"better": "↑", "worse": "↓", "tie": "↔", None: ""}
+# The outcome seen from the other side of a test: the reference better is the row worse.
+FLIPPED: dict[str | None, str | None] = {
+    "better": "worse",
+    "worse": "better",
+    "tie": "tie",
+    None: None,
+}
 TABLE_COLUMNS: tuple[str, ...] = ("env", "algorithm", "trial", "indicator", "value")
 
 
@@ -270,6 +284,7 @@ def summarise(
     for indicator in indicators:
         higher = HIGHER_IS_BETTER[indicator]
         cells: dict[str, dict[str, dict]] = {}
+        winners: dict[str, dict | None] = {}
         block_values, blocks = [], []
         for env in environments:
             samples = grouped[indicator].get(env)
@@ -286,23 +301,41 @@ def summarise(
                 outcome = None if test is None else test["outcome"]
                 env_cells[a].update(
                     vs_reference=outcome,
-                    arrow=ARROWS[outcome],
+                    row_vs_reference=FLIPPED[outcome],
+                    arrow=ARROWS[FLIPPED[outcome]],
                     mark=marks[a],
                     p_value=None if test is None else test["p_value"],
                     a12=None if test is None else test["a12"],
+                    a12_row=None if test is None else 1.0 - test["a12"],
                 )
+            winners[env] = add_winner_tests(env_cells, samples, higher, alpha)
             cells[env] = env_cells
             if len(present) == len(algorithms):
                 block_values.append([env_cells[a]["mean"] for a in algorithms])
                 blocks.append(env)
         analysis = rank_analysis(np.array(block_values), algorithms, higher, alpha)
-        summary[indicator] = {"cells": cells, **analysis, "blocks": blocks}
+        summary[indicator] = {"cells": cells, **analysis, "blocks": blocks, "winners": winners}
         pooled_values += block_values
         pooled_sense += [higher] * len(block_values)
         pooled_blocks += [[env, indicator] for env in blocks]
     overall = rank_analysis(np.array(pooled_values), algorithms, pooled_sense or True, alpha)
     summary["overall"] = {**overall, "blocks": pooled_blocks}
     return json_ready(summary)
+
+
+def add_winner_tests(cells: dict, samples: dict, higher: bool, alpha: float) -> dict | None:
+    """Test one environment's winner against every other algorithm (Holm-corrected rank-sum
+    tests, :mod:`omopso_rl.winner_tests`); each cell gets ``vs_winner`` ("worse" where the
+    winner is significantly better, "tie", None for the winner itself or without a test) and
+    ``p_holm``; returns {"winner", "beats_all"} or None."""
+    result = winner_tests(samples, {a: c["mean"] for a, c in cells.items()}, higher, alpha)
+    for a, cell in cells.items():
+        test = (result or {}).get("tests", {}).get(a)
+        cell["vs_winner"] = None if test is None else FLIPPED[test["outcome"]]
+        cell["p_holm"] = None if test is None else test["p_holm"]
+    if result is None:
+        return None
+    return {"winner": result["winner"], "beats_all": result["beats_all"]}
 
 
 def json_ready(value):

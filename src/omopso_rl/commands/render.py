@@ -98,8 +98,10 @@ def run(args: argparse.Namespace) -> int:
     for video in index["videos"]:
         returns = "".join(f"{v:{width}.3f}" for v in video["returns"])
         print(str(video["policy"]).rjust(8) + returns + f"  {out / video['file']}")
+    seconds = [v["frames"] / index["fps"] for v in index["videos"] if index["fps"]]
+    length = f", {min(seconds):.2f} to {max(seconds):.2f} s long" if seconds else ""
     print(
-        f"{len(index['videos'])} videos at {index['fps']:g} fps, episodes of seed {index['seed']}: "
-        f"{out / 'index.json'}"
+        f"{len(index['videos'])} videos (frame rate {index['fps']:g} per second of video, "
+        f"played in real time{length}), episodes of seed {index['seed']}: {out / 'index.json'}"
     )
     return 0

@@ -65,6 +65,17 @@ def add_parser(subparsers) -> None:
     parser.set_defaults(handler=run)
 
 
+def _command(args: argparse.Namespace) -> list[str]:
+    """The command line of this report, every option spelled out (for its provenance)."""
+    command = ["omopso-rl", "report", str(args.results_dir)]
+    if args.out is not None:
+        command += ["--out", str(args.out)]
+    command += ["--x-axis", args.x_axis, "--returns", args.returns, "--hv", args.hv]
+    command += ["--reference", args.reference]
+    command += [flag for flag, on in (("--videos", args.videos), ("--force", args.force)) if on]
+    return command
+
+
 def run(args: argparse.Namespace) -> int:
     from pathlib import Path
 
@@ -87,6 +98,7 @@ def run(args: argparse.Namespace) -> int:
             hv=args.hv,
             reference_algorithm=args.reference,
             videos=args.videos,
+            command=_command(args),
         )
     skipped = len(summary["skipped_runs"])
     note = f", {skipped} skipped" if skipped else ""

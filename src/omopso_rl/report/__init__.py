@@ -37,6 +37,7 @@ from ..indicators import HV_REFERENCE_POINT, HVBounds, normalisation_bounds, ref
 from ..render import Rendering, check_opengl
 from ..statistics import REFERENCE_ALGORITHM, Observation, json_ready, summarise
 from .figures import BAND, CENTRE, FRONT_SOURCE, best_trial_fronts, draw_figures
+from .format import returns_decimals
 from .interactive import front_html, write_plotly_js
 from .loading import RunResult, Warn, load_results, require_held_out, safe_name, warn_stderr
 from .numbers import (
@@ -53,6 +54,7 @@ from .numbers import (
     sample_efficiency,
 )
 from .page import write_index
+from .provenance import provenance, write_provenance
 from .tables import (
     EFFICIENCY_FIELDS,
     efficiency_markdown,
@@ -107,6 +109,7 @@ def _reference_info(
             "ideal": ideal,
             "nadir": nadir,
             "file": f"{folder}/{safe_name(env)}.csv",
+            "returns_decimals": returns_decimals(reference),
         }
     return info
 
@@ -142,6 +145,7 @@ def build_report(
     videos: bool = False,
     video_rendering: Rendering | None = None,
     progress: bool = True,
+    command: list[str] | None = None,
 ) -> dict:
     """Write the whole report of the runs under ``results_dir`` into ``out_dir``; return summary.
 
@@ -151,7 +155,8 @@ def build_report(
     ``reference_algorithm``: the algorithm whose rank-sum tests against the others give Table 1's arrows.
     ``videos``: also render the extremes and the knee of each algorithm's best trial (with
     ``video_rendering``, default :data:`REPORT_RENDERING`); without OpenGL this fails at once,
-    in one line, before anything is written.
+    in one line, before anything is written. ``command``: the command line that made the
+    report, for ``provenance.json`` and the page.
     """
     if x_axis not in X_AXES:
         raise UserError(f"x axis must be one of {', '.join(X_AXES)}, not {x_axis!r}")
@@ -267,6 +272,7 @@ def build_report(
             references[env],
             objective_names[env],
             rendered.get(env),
+            "held-out mean" if returns == "held-out" else "training mean",
         )
         for env in summary["environments"]
     }
@@ -301,5 +307,7 @@ def build_report(
     )
     summary = json_ready(summary)
     (out_dir / "summary.json").write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
-    write_index(out_dir, summary, figures, x_axis, interactive)
+    info = provenance(results_dir, runs, command)
+    write_provenance(out_dir, info)
+    write_index(out_dir, summary, figures, x_axis, interactive, info)
     return summary

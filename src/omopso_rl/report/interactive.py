@@ -4,7 +4,9 @@ One view per environment: a scatter for two objectives, a scatter-plot matrix of
 (linked: a point is the same policy in every panel) for three or four. Hovering a point shows
 its algorithm, trial, policy index (the row of ``front.csv``) and returns; clicking a point
 that has a video plays it beside the plot. plotly's JavaScript is written beside the page
-(``plotly.min.js``), so the page needs no network.
+(``plotly.min.js``), so the page needs no network. Every panel is an SVG scatter (no WebGL,
+which phones and some machines lack); the panels of a matrix are linked by a script: a box or
+lasso selection in one selects the same policies in all. The plots take the width of the page.
 """
 
 from __future__ import annotations
@@ -17,9 +19,21 @@ import numpy as np
 
 from ..plots import algorithm_styles_web, display_name
 from ..statistics import order_algorithms
+from .format import returns_decimals
+
+EMPTY_CAPTION = (
+    "Click a ringed point to play its video (the returns of the rendered episode are given "
+    "here); other points have none."
+)
 
 PLOTLY_JS = "plotly.min.js"
-REFERENCE_COLOUR = "#bbbbbb"
+REFERENCE_COLOUR = "#555555"
+REFERENCE_MARKER = dict(
+    color="rgba(85,85,85,0.35)",
+    size=7,
+    symbol="circle-open",
+    line=dict(width=1.5, color=REFERENCE_COLOUR),
+)
 
 
 def write_plotly_js(out_dir: Path) -> str:
@@ -30,17 +44,38 @@ def write_plotly_js(out_dir: Path) -> str:
     return PLOTLY_JS
 
 
-def _returns_text(names: list[str], point: np.ndarray) -> str:
-    return "<br>".join(f"{html.escape(n)} = {v:.6g}" for n, v in zip(names, point, strict=True))
+def _returns_text(names: list[str], point: np.ndarray, decimals: list[int]) -> str:
+    return "<br>".join(
+        f"{html.escape(n)} = {v:.{d}f}" for n, v, d in zip(names, point, decimals, strict=True)
+    )
 
 
-def _caption(algorithm: str, trial: str, policy: int, video: dict, names: list[str]) -> str:
-    returns = ", ".join(f"{n} {v:.4g}" for n, v in zip(names, video["returns"], strict=True))
+def clip_note(video: dict) -> str:
+    """How long a clip plays and why, where the episode ended early (a few-second loop)."""
+    seconds = video.get("seconds")
+    if seconds is None:
+        return ""
+    note = f"{seconds:.2f} s clip of {video.get('steps')} steps, looped"
+    if seconds < 3:
+        note += " (the episode ended there: the policy fell or left the healthy range)"
+    return note
+
+
+def caption(
+    algorithm: str, trial: str, policy: int, video: dict, names: list[str], decimals: list[int]
+) -> str:
+    """The text under the player: which policy, why it has a video, its rendered returns."""
+    returns = ", ".join(
+        f"{n} {v:.{d}f}" for n, v, d in zip(names, video["returns"], decimals, strict=True)
+    )
     roles = ", ".join(video.get("roles", []))
+    note = clip_note(video)
     return (
         f"{display_name(algorithm)}, trial {trial}, policy {policy}"
         + (f" ({roles})" if roles else "")
-        + f": episode returns {returns}"
+        + f": returns of this rendered episode {returns}"
+        + (f"; {note}" if note else "")
+        + ". (The point shows the mean over the held-out episodes.)"
     )
 
 
@@ -51,6 +86,7 @@ def front_figure(
     names: list[str],
     videos: dict | None = None,
     policies: dict[str, np.ndarray] | None = None,
+    returns_label: str = "held-out mean",
 ):
     """The plotly figure of one environment's final sets (the best trial of each algorithm).
 
@@ -60,30 +96,45 @@ def front_figure(
     [algorithm, trial, policy, returns, video file or "", hover hint, caption].
     """
     import plotly.graph_objects as go
+    from plotly.subplots import make_subplots
 
     videos = videos or {}
     algorithms = order_algorithms(fronts)
     styles = algorithm_styles_web(algorithms)
     m = len(names)
-    traces = []
+    decimals = returns_decimals(reference)
+    pairs = [(i, j) for j in range(1, m) for i in range(j)]  # (x objective, y objective)
+    cells = {(i, j): (j, i + 1) for i, j in pairs}  # lower triangle: row j, column i + 1
+    figure = go.Figure() if m == 2 else make_subplots(rows=m - 1, cols=m - 1)
 
-    def trace(points, name, customdata, marker, hover):
+    def add(points, name, customdata, marker, hover):
         points = np.asarray(points, dtype=float)
-        common = dict(name=name, customdata=customdata, marker=marker, showlegend=True)
-        if hover:
-            common["hovertemplate"] = hover
-        else:
-            common["hoverinfo"] = "skip"
-        if m == 2:
-            return go.Scatter(x=points[:, 0], y=points[:, 1], mode="markers", **common)
-        dimensions = [dict(label=n, values=points[:, k]) for k, n in enumerate(names)]
-        return go.Splom(dimensions=dimensions, **common)
+        for n, (i, j) in enumerate(pairs):
+            common = dict(
+                name=name,
+                legendgroup=name,
+                customdata=customdata,
+                marker=marker,
+                showlegend=n == 0,
+                mode="markers",
+            )
+            if hover:
+                common["hovertemplate"] = hover
+            else:
+                common["hoverinfo"] = "skip"
+            scatter = go.Scatter(x=points[:, i], y=points[:, j], **common)
+            if m == 2:
+                figure.add_trace(scatter)
+            else:
+                row, col = cells[(i, j)]
+                figure.add_trace(scatter, row=row, col=col)
+                figure.update_xaxes(title_text=names[i], row=j, col=i + 1)
+                figure.update_yaxes(title_text=names[j], row=j, col=i + 1)
 
-    traces.append(
-        trace(reference, "reference front", None, dict(color=REFERENCE_COLOUR, size=5), None)
-    )
+    add(reference, "reference front", None, REFERENCE_MARKER, None)
     hover = (
         "<b>%{customdata[0]}</b>, trial %{customdata[1]}, policy %{customdata[2]}"
+        f"<br>{html.escape(returns_label)} returns:"
         "<br>%{customdata[3]}<extra>%{customdata[5]}</extra>"
     )
     for algorithm in algorithms:
@@ -101,10 +152,10 @@ def front_figure(
                     display_name(algorithm),
                     str(trial),
                     i,
-                    _returns_text(names, point),
+                    _returns_text(names, point, decimals),
                     video["file"] if video else "",
                     "click: play its video" if video else "",
-                    _caption(algorithm, trial, i, video, names) if video else "",
+                    caption(algorithm, trial, i, video, names, decimals) if video else "",
                 ]
             )
             sizes.append(12 if video else 8)
@@ -116,29 +167,26 @@ def front_figure(
             size=sizes,
             line=dict(color="#000000", width=widths),
         )
-        traces.append(trace(front, display_name(algorithm), customdata, marker, hover))
-    figure = go.Figure(traces)
-    side = 640 if m == 2 else 250 * (m - 1) + 120
+        add(front, display_name(algorithm), customdata, marker, hover)
     figure.update_layout(
-        title=title,
-        width=side,
-        height=480 if m == 2 else side,
+        title=dict(text=title, font=dict(size=14)),
+        autosize=True,
+        height=plot_height(m),
         hovermode="closest",
-        margin=dict(l=60, r=20, t=60, b=50),
-        # two objectives: under the plot; a matrix: in its empty upper triangle
-        legend=dict(orientation="h", y=-0.15)
-        if m == 2
-        else dict(orientation="v", x=0.98, y=0.98, xanchor="right", yanchor="top"),
+        dragmode="select" if m > 2 else "zoom",
+        margin=dict(l=55, r=10, t=50, b=40),
+        legend=dict(orientation="h", yanchor="top", y=-0.12 if m == 2 else -0.08),
         template="plotly_white",
     )
     if m == 2:
         figure.update_xaxes(title_text=names[0])
         figure.update_yaxes(title_text=names[1])
-    else:
-        figure.update_traces(
-            diagonal_visible=False, showupperhalf=False, selector=dict(type="splom")
-        )
     return figure
+
+
+def plot_height(m: int) -> int:
+    """Pixels: a scatter for two objectives, a square-ish matrix for more (under its legend)."""
+    return 520 if m == 2 else 260 * (m - 1) + 160
 
 
 _CLICK_SCRIPT = """
@@ -147,14 +195,55 @@ plot.on('plotly_click', function (event) {
   var point = event.points[0];
   var data = point.data.customdata;
   var row = data ? data[point.pointNumber] : null;
-  if (!row || !row[4]) { return; }
-  var video = document.getElementById(%(video)s);
-  video.src = row[4];
+  omopsoPlay(%(key)s, row && row[4] ? row[4] : '', row && row[4] ? row[6] : '');
+});
+"""
+
+# A box or lasso selection in one panel of a matrix selects the same points in every panel
+# (each algorithm is one trace per panel, its points in the same order).
+_LINK_SCRIPT = """
+var plot = document.getElementById('{plot_id}');
+plot.on('plotly_selected', function (event) {
+  var chosen = {};
+  (event ? event.points : []).forEach(function (p) {
+    var name = p.data.name;
+    chosen[name] = chosen[name] || {};
+    chosen[name][p.pointIndex] = true;
+  });
+  var update = plot.data.map(function (trace) {
+    if (!event) { return null; }
+    var picked = chosen[trace.name] || {};
+    return Object.keys(picked).map(Number);
+  });
+  Plotly.restyle(plot, {selectedpoints: update});
+});
+plot.on('plotly_deselect', function () {
+  Plotly.restyle(plot, {selectedpoints: plot.data.map(function () { return null; })});
+});
+"""
+
+# The page's one player per environment: a click on a point or on a link of the videos
+# table plays that video; a point without a video clears the player.
+PLAYER_SCRIPT = """
+function omopsoPlay(key, file, text) {
+  var video = document.getElementById('video-' + key);
+  var caption = document.getElementById('caption-' + key);
+  if (!video || !caption) { return false; }
+  if (!file) {
+    video.pause();
+    video.removeAttribute('src');
+    video.load();
+    video.style.display = 'none';
+    caption.textContent = caption.getAttribute('data-empty');
+    return false;
+  }
+  video.src = file;
   video.style.display = 'block';
-  document.getElementById(%(caption)s).textContent = row[6];
+  caption.textContent = text;
   var playing = video.play();
   if (playing) { playing.catch(function () {}); }
-});
+  return false;
+}
 """
 
 
@@ -166,25 +255,30 @@ def front_html(
     reference: np.ndarray,
     names: list[str],
     videos: dict | None = None,
+    returns_label: str = "held-out mean",
 ) -> str:
     """The interactive front of one environment, with its video player where it has videos."""
-    figure = front_figure(title, fronts, reference, names, videos, policies)
+    figure = front_figure(title, fronts, reference, names, videos, policies, returns_label)
     video_id, caption_id = f"video-{key}", f"caption-{key}"
-    script = _CLICK_SCRIPT % {"video": json.dumps(video_id), "caption": json.dumps(caption_id)}
+    scripts = [_CLICK_SCRIPT % {"key": json.dumps(key)}] if videos else []
+    if len(names) > 2:
+        scripts.append(_LINK_SCRIPT)
     plot = figure.to_html(
         full_html=False,
         include_plotlyjs=False,
         div_id=f"front-{key}",
-        post_script=script if videos else None,
-        config={"displaylogo": False},
+        post_script="".join(scripts) or None,
+        config={"displaylogo": False, "responsive": True},
+        default_width="100%",
+        default_height=f"{plot_height(len(names))}px",
     )
     parts = [f"<div class='front-row'><div class='front-plot'>{plot}</div>"]
     if videos:
         parts.append(
             f"<aside class='player'><video id='{video_id}' controls muted loop playsinline "
             "preload='none' width='320' height='240'></video>"
-            f"<p id='{caption_id}' class='note'>Click a ringed point to play its video "
-            "(the rendered episode's returns are given here).</p></aside>"
+            f"<p id='{caption_id}' class='note' data-empty='{EMPTY_CAPTION}'>{EMPTY_CAPTION}"
+            "</p></aside>"
         )
     parts.append("</div>")
     return "".join(parts)

@@ -3,31 +3,51 @@
 from __future__ import annotations
 
 import html
+import json
 from pathlib import Path
 
 from ..plots import INDICATOR_LABELS, display_name
+from . import legend
 from .figures import BAND, CENTRE, FRONT_SOURCE
-from .interactive import PLOTLY_JS
+from .interactive import PLAYER_SCRIPT, PLOTLY_JS, caption, clip_note
 from .loading import safe_name
+from .provenance import BUDGETS_FILE, PROVENANCE_FILE, provenance_html
 from .tables import ranks_html, returns_caption, table_html
 
 _CSS = """
-body { font-family: sans-serif; max-width: 1300px; margin: 2em auto; padding: 0 1em; color: #222; }
+* { box-sizing: border-box; }
+body { font-family: sans-serif; max-width: 1300px; margin: 1em auto; padding: 0 0.8em; color: #222;
+       overflow-wrap: break-word; }
 h1 { font-size: 1.6em; } h2 { margin-top: 2em; border-bottom: 1px solid #ccc; }
-figure { display: inline-block; margin: 0.5em; vertical-align: top; }
-figure img { max-width: 620px; width: 100%; border: 1px solid #eee; }
-figure.wide img { max-width: 1250px; }
+figure { display: inline-block; margin: 0.5em 0; vertical-align: top; max-width: 100%; }
+figure img { max-width: min(620px, 100%); width: 100%; height: auto; border: 1px solid #eee; }
+figure.wide img { max-width: min(1250px, 100%); }
 figcaption { font-size: 0.9em; color: #555; }
+code { overflow-wrap: anywhere; }
+.scroll { max-width: 100%; overflow-x: auto; }
 table { border-collapse: collapse; margin: 1em 0; font-size: 0.9em; }
 th, td { border: 1px solid #ccc; padding: 0.25em 0.6em; text-align: left; }
 th { background: #f3f3f3; }
-td.best { font-weight: bold; } td.second { color: #888; }
+td.num, th.num { text-align: right; font-variant-numeric: tabular-nums; white-space: nowrap; }
+td.best { font-weight: bold; } td.second { font-style: italic; }
+tr.reference td { background: #eef3fb; }
+td[title] { text-decoration: underline dotted #999; cursor: help; }
 .note { color: #555; font-size: 0.9em; }
 .front-row { display: flex; flex-wrap: wrap; align-items: flex-start; gap: 1em; margin: 1em 0; }
-.player { width: 330px; }
-.player video { display: none; width: 320px; height: 240px; background: #000; }
+.front-plot { flex: 1 1 600px; min-width: 0; max-width: 100%; }
+.player { flex: 0 1 330px; max-width: 100%; }
+.player video { display: none; width: 100%; max-width: 320px; height: auto; aspect-ratio: 4 / 3;
+                background: #000; }
 details { margin: 0.5em 0 1.5em; }
+summary { cursor: pointer; color: #246; }
 .returns { background: #f6f6ee; padding: 0.5em 0.8em; border-left: 3px solid #bb9; }
+dl.provenance { display: grid; grid-template-columns: max-content 1fr; gap: 0.2em 1em;
+                background: #f7f7f7; padding: 0.6em 0.8em; font-size: 0.9em; }
+dl.provenance dt { font-weight: bold; } dl.provenance dd { margin: 0; min-width: 0; }
+@media (max-width: 600px) {
+  dl.provenance { grid-template-columns: 1fr; } dl.provenance dd { margin-bottom: 0.4em; }
+  body { padding: 0 0.4em; } table { font-size: 0.8em; }
+}
 """
 
 
@@ -46,22 +66,46 @@ def _videos_html(env: str, summary: dict) -> str:
     if not per:
         return ""
     names = summary["reference_fronts"][env]["objective_names"]
-    head = "".join(f"<th>{html.escape(n)}</th>" for n in names)
+    decimals = summary["reference_fronts"][env].get("returns_decimals") or [3] * len(names)
+    head = "".join(f"<th class='num'>{html.escape(n)}</th>" for n in names)
+    key = safe_name(env)
     rows = []
     for algorithm, entry in per.items():
         for policy, video in entry["videos"].items():
-            returns = "".join(f"<td>{v:.4g}</td>" for v in video["returns"])
+            returns = "".join(
+                f"<td class='num'>{v:.{d}f}</td>"
+                for v, d in zip(video["returns"], decimals, strict=True)
+            )
+            text = caption(algorithm, entry["trial"], int(policy), video, names, decimals)
+            play = (
+                f"return omopsoPlay({html.escape(json.dumps(key))}, "
+                f"{html.escape(json.dumps(video['file']))}, {html.escape(json.dumps(text))})"
+            )
+            length = video.get("seconds")
             rows.append(
                 f"<tr><td>{html.escape(display_name(algorithm))}</td>"
-                f"<td>{html.escape(str(entry['trial']))}</td><td>{html.escape(policy)}</td>"
+                f"<td class='num'>{html.escape(str(entry['trial']))}</td>"
+                f"<td class='num'>{html.escape(policy)}</td>"
                 f"<td>{html.escape(', '.join(video['roles']))}</td>{returns}"
-                f"<td><a href='{html.escape(video['file'])}'>{html.escape(video['file'])}</a></td>"
+                f"<td class='num'>{'–' if length is None else f'{length:.2f}'}</td>"
+                f"<td><a href='{html.escape(video['file'])}' onclick=\"{play}\">play</a></td>"
                 "</tr>"
             )
+    short = [v for e in per.values() for v in e["videos"].values() if clip_note(v).count("ended")]
+    note = (
+        f"<p class='note'>{len(short)} clips last under 3 s: their episode ended early (the "
+        "environment stops an episode once the body falls or leaves its healthy range); "
+        "they loop.</p>"
+        if short
+        else ""
+    )
     return (
-        f"<details><summary>{len(rows)} videos of {html.escape(env)} (returns of the rendered "
-        "episode)</summary><table><tr><th>Algorithm</th><th>Trial</th><th>Policy</th>"
-        f"<th>Shows</th>{head}<th>File</th></tr>{''.join(rows)}</table></details>"
+        f"<details><summary>{len(rows)} videos of {html.escape(env)}: returns of the rendered "
+        "episode (the points show held-out means); play opens it in the player above"
+        f"</summary>{note}<div class='scroll'><table><tr><th>Algorithm</th>"
+        "<th class='num'>Trial</th><th class='num'>Policy</th>"
+        f"<th>Shows</th>{head}<th class='num'>Seconds</th><th>Video</th></tr>{''.join(rows)}"
+        "</table></div></details>"
     )
 
 
@@ -75,8 +119,9 @@ def _efficiency_html(summary: dict) -> list[str]:
         f"<p class='note'>Environment steps each algorithm needs to reach {baseline}'s final mean "
         f"HV (training returns, mean over trials, first generation that reaches it), and that as "
         f"a fraction of {baseline}'s steps; – where it is not reached.</p>",
-        "<table><tr><th>Environment</th><th>Algorithm</th><th>Target HV</th>"
-        f"<th>{baseline}'s steps</th><th>Steps</th><th>Fraction</th></tr>",
+        "<div class='scroll'><table><tr><th>Environment</th><th>Algorithm</th>"
+        f"<th class='num'>Target HV</th><th class='num'>{baseline}'s steps</th>"
+        "<th class='num'>Steps</th><th class='num'>Fraction</th></tr>",
     ]
     for r in rows:
         steps = "–" if r["steps"] is None else f"{r['steps']:,.0f}"
@@ -84,11 +129,16 @@ def _efficiency_html(summary: dict) -> list[str]:
         parts.append(
             f"<tr><td>{html.escape(r['env'])}</td>"
             f"<td>{html.escape(display_name(r['algorithm']))}</td>"
-            f"<td>{r['target_hv']:.4f}</td><td>{r['baseline_steps']:,.0f}</td>"
-            f"<td>{steps}</td><td>{fraction}</td></tr>"
+            f"<td class='num'>{r['target_hv']:.4f}</td><td class='num'>{r['baseline_steps']:,.0f}</td>"
+            f"<td class='num'>{steps}</td><td class='num'>{fraction}</td></tr>"
         )
-    parts.append("</table>")
+    parts.append("</table></div>")
     return parts
+
+
+def _study_name(provenance: dict | None, summary: dict) -> str:
+    name = ((provenance or {}).get("study") or {}).get("name")
+    return name or Path(summary["results_dir"]).name
 
 
 def write_index(
@@ -97,20 +147,26 @@ def write_index(
     figures: dict,
     x_axis: str,
     interactive: dict[str, str] | None = None,
+    provenance: dict | None = None,
 ) -> Path:
     """index.html: fronts (Fig. 1), evolution (Fig. 2), Table 1, ranks and CD diagrams (Fig. 3).
 
-    ``interactive``: env -> the HTML of its interactive front (needs ``plotly.min.js``).
+    ``interactive``: env -> the HTML of its interactive front (needs ``plotly.min.js``);
+    ``provenance``: :func:`~omopso_rl.report.provenance.provenance`, shown at the top.
     """
     interactive = interactive or {}
     alpha = summary["alpha"]
     skipped = summary["skipped_runs"]
     parts = [
-        "<!DOCTYPE html><html><head><meta charset='utf-8'><title>omopso-rl report</title>",
+        "<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'>",
+        "<meta name='viewport' content='width=device-width, initial-scale=1'>",
+        f"<title>omopso-rl report: {html.escape(_study_name(provenance, summary))}</title>",
         f"<style>{_CSS}</style>",
         f"<script src='{PLOTLY_JS}'></script>" if interactive else "",
+        f"<script>{PLAYER_SCRIPT}</script>" if interactive else "",
         "</head><body>",
-        "<h1>omopso-rl report</h1>",
+        f"<h1>omopso-rl report: {html.escape(_study_name(provenance, summary))}</h1>",
+        provenance_html(provenance, summary["trials"]) if provenance else "",
         f"<p>{summary['n_runs']} runs from <code>{html.escape(summary['results_dir'])}</code>: "
         f"{len(summary['environments'])} environments, "
         f"{', '.join(display_name(a) for a in summary['algorithms'])}.</p>",
@@ -137,7 +193,7 @@ def write_index(
     has_videos = bool(summary.get("videos"))
     parts.append(
         f"<p class='note'>Final sets on {summary.get('returns', 'training')} returns, "
-        f"{FRONT_SOURCE}, over the reference front (grey: the non-dominated union of every "
+        f"{FRONT_SOURCE}, over the reference front (dark grey rings: the non-dominated union of every "
         "run's final set). Hover a point for its algorithm, trial, policy (the row of the "
         "run's front.csv) and returns; with three or more objectives every pair of objectives "
         "has a panel, and a point is the same policy in each."
@@ -174,26 +230,29 @@ def write_index(
     parts.append("<h2>Table 1. Final indicators</h2>")
     parts.append(
         f"<p class='note'>{html.escape(caption or '')} "
-        "Mean ± standard deviation over trials of each run's final set, both to the same "
-        "decimals, enough for four significant digits of the largest mean of each indicator on "
-        "each environment. "
-        "Bold: best; grey: second best. Arrows, in every other algorithm's cell: "
-        f"{html.escape(display_name(summary['reference_algorithm']))} significantly "
-        f"better (↑), worse (↓) or not different (↔), two-sided Wilcoxon rank-sum test, "
-        f"α = {alpha}; none where a cell has fewer than two trials.</p>"
+        + html.escape(" ".join(legend.legend_sentences(summary)))
+        + " HV to 4 decimals; IGD+ and GD+ to the decimals that give the largest mean of the "
+        "environment four significant digits, std alike. Cells with a dotted underline show "
+        "their test's p-value and A12 on hover; every test is listed under the table.</p>"
     )
+    notes = [*legend.power_sentences(summary), *legend.equal_indicator_notes(summary)]
+    parts += [f"<p class='note caveat'>{html.escape(n)}</p>" for n in notes]
     if summary["reference_algorithm"] not in summary["algorithms"]:
         reference = html.escape(display_name(summary["reference_algorithm"]))
         parts.append(f"<p class='note'>No {reference} runs: no arrows.</p>")
-    parts.append(table_html(summary))
+    parts.append(f"<div class='scroll'>{table_html(summary)}</div>")
+    parts.append(legend.tests_html(summary))
     parts.append("<h2>Figure 3. Ranks, Friedman test and critical differences</h2>")
     parts.append(
         "<p class='note'>Average rank over environments (1 = best) on the per-environment means; "
-        "Overall pools every environment × indicator block. Friedman χ² with tie correction; "
-        f"Nemenyi critical difference at α = {alpha}. In the diagrams, algorithms joined by a "
-        "bar are not significantly different.</p>"
+        "Overall pools every environment × indicator block. Friedman χ² with tie correction "
+        "(a p-value below α says that the algorithms' ranks are not all alike); "
+        f"Nemenyi critical difference at α = {alpha}: two algorithms differ where their "
+        "average ranks differ by at least the CD. In the diagrams (best at the left), "
+        "algorithms joined by a bar are not significantly different. Ranks, χ² and CD to 2 "
+        "decimals, p-values to 3.</p>"
     )
-    parts.append(ranks_html(summary))
+    parts.append(f"<div class='scroll'>{ranks_html(summary)}</div>")
     parts += [
         _figure_html(stem, INDICATOR_LABELS.get(name, "Overall"))
         for name, stem in figures["cd"].items()
@@ -207,6 +266,8 @@ def write_index(
         "table.csv",
         "sample_efficiency.csv",
         "ranks.md",
+        PROVENANCE_FILE,
+        *([BUDGETS_FILE] if provenance and provenance.get("budgets_file") else []),
     ]
     links += [
         entry["index"] for per in summary.get("videos", {}).values() for entry in per.values()

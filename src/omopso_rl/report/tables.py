@@ -10,6 +10,8 @@ from pathlib import Path
 import numpy as np
 
 from ..plots import INDICATOR_LABELS, display_name
+from . import format as fmt
+from . import legend
 
 
 def format_number(value: float | None, digits: int = 4) -> str:
@@ -21,14 +23,7 @@ def format_number(value: float | None, digits: int = 4) -> str:
     return f"{value:.{digits}g}"
 
 
-SIGNIFICANT_DIGITS = 4  # of the largest mean of an indicator on an environment
-MAX_DECIMALS = 6
-
-
-def _fixed(value: float | None, decimals: int) -> str:
-    if value is None or not np.isfinite(value):
-        return "–"
-    return f"{value:.{decimals}f}"
+_fixed = fmt.fixed
 
 
 def cell_text(cell: dict, decimals: int) -> str:
@@ -42,19 +37,15 @@ def cell_text(cell: dict, decimals: int) -> str:
 def table_decimals(summary: dict) -> dict[tuple[str, str], int]:
     """(env, indicator) -> decimals shared by every mean and std of that indicator there.
 
-    Enough decimals for the largest mean to show four significant digits (0.1881, 18.77,
-    1877), at most six; all the algorithms of an environment compare at the same precision.
+    HV: 4 decimals; IGD+ and GD+: enough for the largest mean to show four significant digits
+    (0.8390, 18.77, 1877), at most six (:mod:`omopso_rl.report.format`); all the algorithms of
+    an environment compare at the same precision.
     """
     decimals = {}
     for indicator in summary["indicators"]:
         for env, cells in summary[indicator]["cells"].items():
-            means = [abs(c["mean"]) for c in cells.values() if c and np.isfinite(c["mean"])]
-            largest = max(means, default=0.0)
-            if largest > 0:
-                digits = SIGNIFICANT_DIGITS - 1 - int(np.floor(np.log10(largest)))
-            else:
-                digits = SIGNIFICANT_DIGITS
-            decimals[(env, indicator)] = int(min(max(digits, 0), MAX_DECIMALS))
+            means = [c["mean"] for c in cells.values() if c]
+            decimals[(env, indicator)] = fmt.indicator_decimals(indicator, means)
     return decimals
 
 
@@ -95,8 +86,8 @@ def table_rows(summary: dict) -> list[tuple[str, str, dict[str, dict | None]]]:
 
 
 def table_markdown(summary: dict) -> str:
-    """Table 1 in Markdown: **best**, _second_, arrows of the reference algorithm against each
-    other one."""
+    """Table 1 in Markdown: **best**, _second_, arrows of each algorithm against the reference,
+    † where the best beats every other; the legend and notes under it."""
     labels = [INDICATOR_LABELS[i] for i in summary["indicators"]]
     caption = returns_caption(summary)
     lines = [caption, ""] if caption else []
@@ -118,11 +109,13 @@ def table_markdown(summary: dict) -> str:
                 text = f"**{text}**"
             elif cell["mark"] == "second":
                 text = f"_{text}_"
-            entries.append(f"{text} {cell['arrow']}".strip())
+            marks = legend.cell_marks(summary, env, indicator, algorithm, cell)
+            entries.append(f"{text} {marks}".strip())
         shown_env = env if env != previous else ""
         previous = env
-        lines.append(f"| {shown_env} | {display_name(algorithm)} | " + " | ".join(entries) + " |")
-    return "\n".join(lines) + "\n"
+        label = legend.algorithm_label(summary, algorithm)
+        lines.append(f"| {shown_env} | {label} | " + " | ".join(entries) + " |")
+    return "\n".join(lines) + "\n" + legend.markdown_legend(summary)
 
 
 def _latex_escape(text: str) -> str:
@@ -133,13 +126,11 @@ LATEX_ARROWS = {"better": r"$\uparrow$", "worse": r"$\downarrow$", "tie": r"$\le
 
 
 def table_latex(summary: dict) -> str:
-    """Table 1 in LaTeX: best in bold, second in gray (needs ``\\usepackage{xcolor}``)."""
+    """Table 1 in LaTeX: best in bold, second in italics, the legend as comments."""
     indicators = summary["indicators"]
     lines = [
-        "% Table 1: mean $\\pm$ std over trials (final generation). Best in bold, second in gray;",
-        f"% arrows: {display_name(summary['reference_algorithm'])} significantly better / worse / "
-        "not different (rank-sum test).",
-        "% Needs \\usepackage{xcolor}.",
+        "% Table 1: mean $\\pm$ std over trials (final generation). Best in bold, second in italics.",
+        *legend.latex_legend(summary),
         *([f"% {returns_caption(summary)}"] if returns_caption(summary) else []),
         "\\begin{tabular}{ll" + "l" * len(indicators) + "}",
         "\\hline",
@@ -161,13 +152,15 @@ def table_latex(summary: dict) -> str:
             if cell["mark"] == "best":
                 text = f"\\textbf{{{text}}}"
             elif cell["mark"] == "second":
-                text = f"\\textcolor{{gray}}{{{text}}}"
-            arrow = LATEX_ARROWS.get(cell["vs_reference"], "")
+                text = f"\\textit{{{text}}}"
+            arrow = LATEX_ARROWS.get(cell.get("row_vs_reference"), "")
+            if legend.beats_all(summary, env, indicator, algorithm):
+                arrow = f"{arrow} {legend.LATEX_WINNER_MARK}".strip()
             entries.append(f"{text} {arrow}".strip())
         shown_env = _latex_escape(env) if env != previous else ""
         previous = env
         lines.append(
-            f"{shown_env} & {_latex_escape(display_name(algorithm))} & "
+            f"{shown_env} & {_latex_escape(legend.algorithm_label(summary, algorithm))} & "
             + " & ".join(entries)
             + r" \\"
         )
@@ -183,16 +176,27 @@ TABLE_CSV_COLUMNS = (
     "std",
     "n",
     "mark",
-    "vs_reference",
+    "reference",
+    "row_vs_reference",
     "arrow",
     "p_value",
-    "a12",
+    "a12_row",
+    "winner_beats_all",
+    "vs_winner",
+    "p_holm",
     "returns",
 )
 
 
 def write_table_csv(summary: dict, path: Path) -> None:
-    """Table 1 in long form, the marks and test outcomes as columns."""
+    """Table 1 in long form, the marks and test outcomes as columns.
+
+    ``row_vs_reference``: this row's algorithm significantly ``better`` or ``worse`` than
+    ``reference``, or ``tie``; ``a12_row``: the share of (this row's trial, reference trial)
+    pairs this row wins; ``winner_beats_all``: 1 on the best row where it is significantly
+    better than every other (Holm); ``vs_winner``: ``worse`` where the best row is significantly
+    better than this one, ``tie`` otherwise, with ``p_holm`` its Holm-corrected p-value.
+    """
     with open(path, "w", newline="") as handle:
         writer = csv.writer(handle)
         writer.writerow(TABLE_CSV_COLUMNS)
@@ -209,10 +213,14 @@ def write_table_csv(summary: dict, path: Path) -> None:
                         "" if cell["std"] is None else repr(cell["std"]),
                         cell["n"],
                         cell["mark"] or "",
-                        cell["vs_reference"] or "",
+                        summary["reference_algorithm"],
+                        cell.get("row_vs_reference") or "",
                         cell["arrow"],
                         "" if cell.get("p_value") is None else repr(cell["p_value"]),
-                        "" if cell.get("a12") is None else repr(cell["a12"]),
+                        "" if cell.get("a12_row") is None else repr(cell["a12_row"]),
+                        int(legend.beats_all(summary, env, indicator, algorithm)),
+                        cell.get("vs_winner") or "",
+                        "" if cell.get("p_holm") is None else repr(cell["p_holm"]),
                         summary.get("returns", ""),
                     ]
                 )
@@ -220,9 +228,10 @@ def write_table_csv(summary: dict, path: Path) -> None:
 
 def _test_title(cell: dict) -> str:
     """The rank-sum test behind a cell's arrow, as a tooltip (empty without a test)."""
-    if cell.get("p_value") is None or cell.get("a12") is None:
+    if cell.get("p_value") is None or cell.get("a12_row") is None:
         return ""
-    return html.escape(f"p = {cell['p_value']:.3g}, A12 = {cell['a12']:.2f}", quote=True)
+    text = f"vs reference: p = {fmt.p_value(cell['p_value'])}, A12 = {cell['a12_row']:.2f}"
+    return html.escape(text, quote=True)
 
 
 def table_html(summary: dict) -> str:
@@ -238,15 +247,18 @@ def table_html(summary: dict) -> str:
             if cell is None:
                 entries.append("<td></td>")
                 continue
-            css = f' class="{cell["mark"]}"' if cell["mark"] else ""
+            classes = " ".join(["num", *([cell["mark"]] if cell["mark"] else [])])
+            css = f' class="{classes}"'
             title = _test_title(cell)
             css += f' title="{title}"' if title else ""
-            text = html.escape(
-                f"{cell_text(cell, decimals[(env, indicator)])} {cell['arrow']}".strip()
-            )
+            marks = legend.cell_marks(summary, env, indicator, algorithm, cell)
+            text = html.escape(f"{cell_text(cell, decimals[(env, indicator)])} {marks}".strip())
             entries.append(f"<td{css}>{text}</td>")
+        reference = algorithm == summary["reference_algorithm"]
+        row_css = " class='reference'" if reference else ""
         body.append(
-            f"<tr><td>{html.escape(env)}</td><td>{html.escape(display_name(algorithm))}</td>"
+            f"<tr{row_css}><td>{html.escape(env)}</td>"
+            f"<td>{html.escape(legend.algorithm_label(summary, algorithm))}</td>"
             + "".join(entries)
             + "</tr>"
         )
@@ -261,10 +273,14 @@ def rank_table(summary: dict) -> tuple[list[str], list[list[str]]]:
     rows = []
     for algorithm in summary["algorithms"]:
         ranks = [summary[n]["average_ranks"].get(algorithm) for n in names]
-        rows.append([display_name(algorithm), *("–" if r is None else f"{r:.2f}" for r in ranks)])
-    for label, key in (("Friedman χ²", "statistic"), ("Friedman p-value", "pvalue")):
-        rows.append([label, *(format_number(summary[n]["friedman"][key]) for n in names)])
-    rows.append(["Nemenyi CD", *(format_number(summary[n]["critical_difference"]) for n in names)])
+        rows.append([display_name(algorithm), *(fmt.statistic(r) for r in ranks)])
+    rows.append(
+        ["Friedman χ²", *(fmt.statistic(summary[n]["friedman"]["statistic"]) for n in names)]
+    )
+    rows.append(
+        ["Friedman p-value", *(fmt.p_value(summary[n]["friedman"]["pvalue"]) for n in names)]
+    )
+    rows.append(["Nemenyi CD", *(fmt.statistic(summary[n]["critical_difference"]) for n in names)])
     rows.append(["blocks", *(str(summary[n]["n_blocks"]) for n in names)])
     return header, rows
 
@@ -279,7 +295,7 @@ def ranks_html(summary: dict) -> str:
         first = "td" if i < n_algorithms else "th"
         body.append(
             f"<tr><{first}>{html.escape(row[0])}</{first}>"
-            + "".join(f"<td>{html.escape(v)}</td>" for v in row[1:])
+            + "".join(f"<td class='num'>{html.escape(v)}</td>" for v in row[1:])
             + "</tr>"
         )
     return f"<table><tr>{head}</tr>{''.join(body)}</table>"

@@ -60,7 +60,8 @@ def render_videos(
     row of ``front.csv`` behind each point of that final set.
 
     Returns env -> algorithm -> {"trial", "index" (index.json, relative to ``out_dir``),
-    "videos": {policy (str): {"file", "roles", "returns", "steps"}}}.
+    "videos": {policy (str): {"file", "roles", "returns", "steps", "seconds"}}} (``seconds``:
+    how long the clip plays).
     """
     by_key = {(r.env, r.algorithm, r.trial): r for r in runs}
     written: dict = {}
@@ -94,6 +95,7 @@ def render_videos(
                         "roles": roles[v["policy"]],
                         "returns": v["returns"],
                         "steps": v["steps"],
+                        "seconds": v["frames"] / index["fps"] if index.get("fps") else None,
                     }
                     for v in index["videos"]
                 },

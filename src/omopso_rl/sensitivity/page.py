@@ -35,6 +35,33 @@ from .analysis import RESPONSES, analyse, compute_responses, index_columns, main
 from .settings import RUN_PARAMETERS, Sensitivity
 
 RESPONSE_LABELS = {"hv": "HV (higher is better)", "igd_plus": "IGD+ (lower is better)"}
+RESPONSE_NAMES = {"hv": "HV", "igd_plus": "IGD+"}
+
+
+def figure_title(problem: str, response: str, index: str) -> str:
+    """A sensitivity panel's title: what the bars or points measure (how much each parameter
+    moves the response), not how good a setting is."""
+    return f"{problem}: sensitivity of {RESPONSE_NAMES[response]} to each parameter ({index})"
+
+
+def label_offsets(x: list[float], y: list[float], ax_span: tuple[float, float]) -> list[tuple]:
+    """Offsets (points) for the labels of a scatter, stacked upwards where points lie close
+    (within 4 % of the axes' spans), so that no two labels overlap."""
+    span_x, span_y = (max(s, 1e-12) for s in ax_span)
+    placed: list[tuple[float, float, int]] = []
+    offsets = []
+    for xi, yi in zip(x, y, strict=True):
+        level = 0
+        while any(
+            abs(xi - px) / span_x < 0.12 and abs(yi - py) / span_y < 0.04 and pl == level
+            for px, py, pl in placed
+        ):
+            level += 1
+        placed.append((xi, yi, level))
+        offsets.append((3, 3 + 9 * level))
+    return offsets
+
+
 FILES = (
     "design.csv",
     "responses.csv",
@@ -250,12 +277,13 @@ def draw_figures(sensitivity: Sensitivity, rows: list[dict], folder: Path) -> di
                     y = [r["sigma"] for r in selected]
                     ax.scatter(x, y, color=_colour(algorithm), label=display_name(algorithm))
                     _noise_line(ax, selected, algorithm)
-                    for r in selected:
+                    spans = (max(x + [0.0]), max(y + [0.0]))
+                    for r, offset in zip(selected, label_offsets(x, y, spans), strict=True):
                         ax.annotate(
                             r["parameter"],
                             (r["mu_star"], r["sigma"]),
                             fontsize=7,
-                            xytext=(3, 3),
+                            xytext=offset,
                             textcoords="offset points",
                         )
                 top = max(
@@ -269,7 +297,7 @@ def draw_figures(sensitivity: Sensitivity, rows: list[dict], folder: Path) -> di
                 ax.plot([0, top], [0, top], color="#bbb", lw=0.8, ls="--", zorder=0)
                 ax.set_xlabel("μ* (mean |elementary effect|)")
                 ax.set_ylabel("σ (std of elementary effects)")
-                ax.set_title(f"{problem}: {RESPONSE_LABELS[response]}", fontsize=10)
+                ax.set_title(figure_title(problem, response, "Morris μ*, σ"), fontsize=10)
                 ax.set_xlim(left=0)
                 ax.set_ylim(bottom=0)
             axes[0][0].legend(fontsize=8)
@@ -285,7 +313,8 @@ def _noise_line(ax, selected: list[dict], algorithm: str) -> None:
     """A dashed vertical line at the algorithm's noise floor (where there is one)."""
     floor = selected[0].get("noise_floor") if selected else None
     if floor is not None and math.isfinite(floor):
-        ax.axvline(floor, color=_colour(algorithm), ls=":", lw=1.2)
+        label = f"{display_name(algorithm)} noise floor (μ* of seed noise alone)"
+        ax.axvline(floor, color=_colour(algorithm), ls=":", lw=1.2, label=label)
 
 
 def _bars(sensitivity: Sensitivity, rows: list[dict], problem: str):
@@ -326,7 +355,7 @@ def _bars(sensitivity: Sensitivity, rows: list[dict], problem: str):
         ax.axvline(0, color="#999", lw=0.8)
         index = "μ*" if sensitivity.method == "morris" else "S1, ST"
         ax.set_xlabel(f"{index} with 95 % confidence interval")
-        ax.set_title(f"{problem}: {RESPONSE_LABELS[response]}", fontsize=10)
+        ax.set_title(figure_title(problem, response, index), fontsize=10)
     axes[0][0].legend(fontsize=8, loc="lower right")
     fig.tight_layout()
     return fig
