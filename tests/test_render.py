@@ -330,10 +330,12 @@ def test_report_page_is_interactive_offline_and_links_the_videos(video_report):
             for video in entry["videos"].values():
                 assert f'"{video["file"]}"' in page.replace("\\u002f", "/")  # customdata
     assert page.count("plotly_click") == 2
-    assert "Splom" in page or '"type":"splom"' in page.replace(" ", "")
+    assert '"type":"splom"' not in page.replace(" ", "")  # SVG panels: no WebGL needed
+    assert page.count("plotly_selected") == 1  # the 3-objective panels are linked
+    assert page.count("function omopsoPlay") == 1 and "data-empty=" in page
 
 
-def test_interactive_front_hover_data_and_the_splom_of_three_objectives():
+def test_interactive_front_hover_data_and_the_panels_of_three_objectives():
     reference = FRONT[1:]
     videos = {
         "omopso": {"videos": {"3": {"file": "v/k.mp4", "returns": [1, 2], "roles": ["knee"]}}}
@@ -344,7 +346,8 @@ def test_interactive_front_hover_data_and_the_splom_of_three_objectives():
     reference_trace, omopso = figure.data
     assert reference_trace.hoverinfo == "skip" and omopso.type == "scatter"
     assert [row[:3] for row in omopso.customdata] == [["OMOPSO-RL", "2", i] for i in range(4)]
-    assert omopso.customdata[1][3] == "a = 10<br>b = 1"
+    assert omopso.customdata[1][3] == "a = 10.00<br>b = 1.00"  # 4 digits of the largest
+    assert "held-out mean returns" in omopso.hovertemplate
     assert [row[4] for row in omopso.customdata] == ["", "", "", "v/k.mp4"]
     assert "knee" in omopso.customdata[3][6] and list(omopso.marker.size) == [8, 8, 8, 12]
     assert "trial %{customdata[1]}, policy %{customdata[2]}" in omopso.hovertemplate
@@ -355,9 +358,15 @@ def test_interactive_front_hover_data_and_the_splom_of_three_objectives():
     assert [row[2] for row in mapped.data[1].customdata] == [7, 3, 5, 0]
     assert [row[4] for row in mapped.data[1].customdata] == ["", "v/k.mp4", "", ""]
     three = front_figure("h", {"nsga2": ("0", FRONT)}, reference, ["f", "j", "e"])
-    assert [t.type for t in three.data] == ["splom", "splom"]
-    assert [d.label for d in three.data[1].dimensions] == ["f", "j", "e"]
-    np.testing.assert_array_equal(three.data[1].dimensions[2].values, FRONT[:, 2])
+    assert [t.type for t in three.data] == ["scatter"] * 6  # 2 traces x 3 panels
+    nsga2 = three.data[3:]  # every pair of objectives once: (f, j), (f, e), (j, e)
+    for trace, (i, j) in zip(nsga2, [(0, 1), (0, 2), (1, 2)], strict=True):
+        np.testing.assert_array_equal(trace.x, FRONT[:, i])
+        np.testing.assert_array_equal(trace.y, FRONT[:, j])
+    assert [t.showlegend for t in nsga2] == [True, False, False]
+    layout = three.layout
+    assert [layout[f"xaxis{k}"].title.text for k in ("", 3, 4)] == ["f", "f", "j"]
+    assert [layout[f"yaxis{k}"].title.text for k in ("", 3, 4)] == ["j", "e", "e"]
 
 
 def test_the_track_camera_follows_the_body_the_env_camera_stays():

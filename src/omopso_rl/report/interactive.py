@@ -259,6 +259,8 @@ def front_html(
 ) -> str:
     """The interactive front of one environment, with its video player where it has videos."""
     figure = front_figure(title, fronts, reference, names, videos, policies, returns_label)
+    # the title above the plot, in the page: on a phone plotly's would run under its toolbar
+    figure.update_layout(title=None, margin=dict(t=35))
     video_id, caption_id = f"video-{key}", f"caption-{key}"
     scripts = [_CLICK_SCRIPT % {"key": json.dumps(key)}] if videos else []
     if len(names) > 2:
@@ -272,7 +274,10 @@ def front_html(
         default_width="100%",
         default_height=f"{plot_height(len(names))}px",
     )
-    parts = [f"<div class='front-row'><div class='front-plot'>{plot}</div>"]
+    parts = [
+        f"<div class='front-row'><div class='front-plot'><p class='plot-title'>"
+        f"{html.escape(title)}</p>{plot}</div>"
+    ]
     if videos:
         parts.append(
             f"<aside class='player'><video id='{video_id}' controls muted loop playsinline "

@@ -32,7 +32,8 @@ td.num, th.num { text-align: right; font-variant-numeric: tabular-nums; white-sp
 td.best { font-weight: bold; } td.second { font-style: italic; }
 tr.reference td { background: #eef3fb; }
 td[title] { text-decoration: underline dotted #999; cursor: help; }
-.note { color: #555; font-size: 0.9em; }
+.note { color: #555; font-size: 0.9em; } .caveat { border-left: 3px solid #d96; padding-left: 0.5em; }
+.plot-title { margin: 0; font-weight: bold; color: #2a3f5f; }
 .front-row { display: flex; flex-wrap: wrap; align-items: flex-start; gap: 1em; margin: 1em 0; }
 .front-plot { flex: 1 1 600px; min-width: 0; max-width: 100%; }
 .player { flex: 0 1 330px; max-width: 100%; }
