@@ -112,21 +112,29 @@ def power_notes(summary: dict, labels: Mapping[str, str]) -> list[str]:
                 f"Holm's correction leaves the winner's smallest p at {(k - 1) * p:.3f} or more: "
                 f"no winner can beat all the others at α = {alpha:g}."
             )
+    friedman: dict[tuple[int, float], list[str]] = {}
+    nemenyi: dict[float, list[str]] = {}
     for name in [*summary["indicators"], "overall"]:
         analysis = summary[name]
         blocks = analysis["n_blocks"]
         floor = smallest_friedman_p(blocks, k)
         if floor is not None and floor >= alpha:
-            label = labels.get(name, name)
-            notes.append(
-                f"With {blocks} blocks of {k} algorithms the Friedman test of {label} cannot "
-                f"reach p < {alpha:g} (the smallest possible p is {floor:.3f})."
-            )
+            friedman.setdefault((blocks, floor), []).append(labels.get(name, name))
         cd = analysis["critical_difference"]
         if cd is not None and cd >= k - 1 and k >= 2:
-            label = labels.get(name, name)
-            notes.append(
-                f"The Nemenyi CD of {label} ({cd:.2f}) is at least k - 1 = {k - 1}, the largest "
-                "possible difference of two average ranks: no pair can differ."
-            )
+            nemenyi.setdefault(round(cd, 2), []).append(labels.get(name, name))
+    for (blocks, floor), names in friedman.items():
+        notes.append(
+            f"With {blocks} blocks of {k} algorithms the Friedman test of {_join(names)} cannot "
+            f"reach p < {alpha:g} (the smallest possible p is {floor:.3f})."
+        )
+    for cd, names in nemenyi.items():
+        notes.append(
+            f"The Nemenyi CD of {_join(names)} ({cd:.2f}) is at least k - 1 = {k - 1}, the "
+            "largest possible difference of two average ranks: no pair can differ."
+        )
     return notes
+
+
+def _join(names: list[str]) -> str:
+    return names[0] if len(names) == 1 else ", ".join(names[:-1]) + " and " + names[-1]

@@ -6,11 +6,9 @@ from __future__ import annotations
 
 import html
 
-import numpy as np
-
 from ..plots import INDICATOR_LABELS, display_name
 from ..winner_tests import power_notes
-from .format import p_value
+from .format import fixed, indicator_decimals, p_value
 
 WINNER_MARK = "†"
 LATEX_WINNER_MARK = r"$^\dagger$"
@@ -54,8 +52,15 @@ def legend_sentences(summary: dict) -> list[str]:
     ]
 
 
+def _printed(cell: dict, cells: dict) -> tuple[str, str]:
+    """A cell's mean and std as Table 1 prints them (IGD+ and GD+ share the rule)."""
+    decimals = indicator_decimals("igd_plus", [c["mean"] for c in cells.values()])
+    return fixed(cell["mean"], decimals), fixed(cell["std"], decimals)
+
+
 def equal_indicator_notes(summary: dict) -> list[str]:
-    """A sentence for each environment where IGD+ equals GD+ in every cell, saying why."""
+    """A sentence for each environment where IGD+ and GD+ print the same in every cell, saying
+    why."""
     if not {"igd_plus", "gd_plus"} <= set(summary["indicators"]):
         return []
     notes = []
@@ -65,16 +70,12 @@ def equal_indicator_notes(summary: dict) -> list[str]:
         gd = summary["gd_plus"]["cells"].get(env, {})
         if not igd or set(igd) != set(gd):
             continue
-        same = all(
-            np.isclose(igd[a]["mean"], gd[a]["mean"], rtol=1e-9, atol=0.0)
-            and (igd[a]["std"] is None) == (gd[a]["std"] is None)
-            for a in igd
-        )
+        same = all(_printed(igd[a], igd) == _printed(gd[a], gd) for a in igd)
         if not same:
             continue
         size = references.get(env, {}).get("size")
         notes.append(
-            f"On {env} IGD+ equals GD+ for every algorithm"
+            f"On {env} IGD+ equals GD+ for every algorithm, as printed"
             + (
                 f" (its reference front holds {size} point{'s' if size != 1 else ''})"
                 if size
