@@ -390,3 +390,22 @@ def test_a_study_and_its_report_take_test_problems(tmp_path, capsys):
     # the report reads ZDT1's minimised objectives negated: its reference front is -f
     front = np.loadtxt(report / "reference_fronts" / "zdt1.csv", delimiter=",", skiprows=1)
     assert (front <= 0).all()
+
+
+def test_mu_sigma_labels_do_not_overlap_and_titles_name_sensitivity():
+    from omopso_rl.sensitivity.page import figure_title, label_places
+
+    # five points in one spot and three in a row: no two 7-point labels may share a box
+    points = [(1.0, 1.0)] * 5 + [(1.02, 1.0), (1.04, 1.0), (3.0, 2.0)]
+    texts = ["inertia.start", "c1", "c2", "pop_size", "epsilon_fraction", "a", "bb", "far"]
+    places = label_places(points, texts, (0.0, 4.0, 0.0, 3.0), (400.0, 300.0))
+    boxes = []
+    for (x, y), text, (dx, dy, align) in zip(points, texts, places, strict=True):
+        left = x * 100 + dx - (4.0 * len(text) if align == "right" else 0)
+        boxes.append((left, y * 100 + dy, left + 4.0 * len(text), y * 100 + dy + 8))
+    for i, a in enumerate(boxes):
+        for b in boxes[i + 1 :]:
+            assert a[2] <= b[0] or b[2] <= a[0] or a[3] <= b[1] or b[3] <= a[1], (a, b)
+    assert places[-1] == (3, 3, "left")  # a lone point keeps the nearest spot
+    title = figure_title("zdt1", "hv", "μ*")
+    assert "sensitivity of HV" in title and "higher is better" not in title

@@ -41,25 +41,54 @@ RESPONSE_NAMES = {"hv": "HV", "igd_plus": "IGD+"}
 def figure_title(problem: str, response: str, index: str) -> str:
     """A sensitivity panel's title: what the bars or points measure (how much each parameter
     moves the response), not how good a setting is."""
-    return f"{problem}: sensitivity of {RESPONSE_NAMES[response]} to each parameter ({index})"
+    return f"{problem}\nsensitivity of {RESPONSE_NAMES[response]} to each parameter ({index})"
 
 
-def label_offsets(x: list[float], y: list[float], ax_span: tuple[float, float]) -> list[tuple]:
-    """Offsets (points) for the labels of a scatter, stacked upwards where points lie close
-    (within 4 % of the axes' spans), so that no two labels overlap."""
-    span_x, span_y = (max(s, 1e-12) for s in ax_span)
-    placed: list[tuple[float, float, int]] = []
-    offsets = []
-    for xi, yi in zip(x, y, strict=True):
-        level = 0
-        while any(
-            abs(xi - px) / span_x < 0.12 and abs(yi - py) / span_y < 0.04 and pl == level
-            for px, py, pl in placed
-        ):
-            level += 1
-        placed.append((xi, yi, level))
-        offsets.append((3, 3 + 9 * level))
-    return offsets
+# Where a label may go, as (dx, dy) in points from its point and its alignment, nearest first.
+_LABEL_SPOTS = (
+    (3, 3, "left"),
+    (3, -10, "left"),
+    (-3, 3, "right"),
+    (-3, -10, "right"),
+    (3, 12, "left"),
+    (-3, 12, "right"),
+    (3, -19, "left"),
+    (-3, -19, "right"),
+)
+
+
+def label_places(
+    points: list[tuple[float, float]],
+    texts: list[str],
+    limits: tuple[float, float, float, float],
+    size_pt: tuple[float, float],
+) -> list[tuple[int, int, str]]:
+    """An offset and alignment for each point's label such that no two labels overlap where
+    one of :data:`_LABEL_SPOTS` allows it (else the nearest spot). ``limits``: the axes'
+    (x0, x1, y0, y1); ``size_pt``: the axes' width and height in points; 7-point text."""
+    x0, x1, y0, y1 = limits
+    sx, sy = size_pt[0] / max(x1 - x0, 1e-12), size_pt[1] / max(y1 - y0, 1e-12)
+    boxes: list[tuple[float, float, float, float]] = []  # placed labels, in points
+    places = []
+    for (x, y), text in zip(points, texts, strict=True):
+        px, py, width = (x - x0) * sx, (y - y0) * sy, 4.0 * len(text)
+        choice = _LABEL_SPOTS[0]
+        for spot in _LABEL_SPOTS:
+            dx, dy, align = spot
+            left = px + dx if align == "left" else px + dx - width
+            box = (left, py + dy, left + width, py + dy + 8)
+            inside = box[0] >= 0 and box[2] <= size_pt[0] and box[1] >= 0 and box[3] <= size_pt[1]
+            clear = all(
+                box[2] <= b[0] or b[2] <= box[0] or box[3] <= b[1] or b[3] <= box[1] for b in boxes
+            )
+            if inside and clear:
+                choice = spot
+                break
+        dx, dy, align = choice
+        left = px + dx if align == "left" else px + dx - width
+        boxes.append((left, py + dy, left + width, py + dy + 8))
+        places.append(choice)
+    return places
 
 
 FILES = (
@@ -271,21 +300,14 @@ def draw_figures(sensitivity: Sensitivity, rows: list[dict], folder: Path) -> di
         if sensitivity.method == "morris":
             fig, axes = plt.subplots(1, len(RESPONSES), figsize=(11, 4.6), squeeze=False)
             for ax, response in zip(axes[0], RESPONSES, strict=True):
+                points = []
                 for algorithm in sensitivity.algorithms:
                     selected = _select(rows, problem, response, algorithm)
                     x = [r["mu_star"] for r in selected]
                     y = [r["sigma"] for r in selected]
                     ax.scatter(x, y, color=_colour(algorithm), label=display_name(algorithm))
                     _noise_line(ax, selected, algorithm)
-                    spans = (max(x + [0.0]), max(y + [0.0]))
-                    for r, offset in zip(selected, label_offsets(x, y, spans), strict=True):
-                        ax.annotate(
-                            r["parameter"],
-                            (r["mu_star"], r["sigma"]),
-                            fontsize=7,
-                            xytext=offset,
-                            textcoords="offset points",
-                        )
+                    points += selected
                 top = max(
                     [
                         r["mu_star"]
@@ -295,12 +317,33 @@ def draw_figures(sensitivity: Sensitivity, rows: list[dict], folder: Path) -> di
                     + [1e-12]
                 )
                 ax.plot([0, top], [0, top], color="#bbb", lw=0.8, ls="--", zorder=0)
+                points.sort(key=lambda r: -r["mu_star"])
+                # every label once, placed clear of the others (points of any algorithm)
+                ax.set_xlim(left=0)
+                ax.set_ylim(bottom=0)
+                ax.autoscale_view()
+                box = ax.get_position()
+                size = (box.width * fig.get_figwidth() * 72, box.height * fig.get_figheight() * 72)
+                xy = [(r["mu_star"], r["sigma"]) for r in points]
+                texts = [r["parameter"] for r in points]
+                places = label_places(xy, texts, (*ax.get_xlim(), *ax.get_ylim()), size)
+                for r, (dx, dy, align) in zip(points, places, strict=True):
+                    ax.annotate(
+                        r["parameter"],
+                        (r["mu_star"], r["sigma"]),
+                        fontsize=7,
+                        xytext=(dx, dy),
+                        textcoords="offset points",
+                        ha=align,
+                    )
                 ax.set_xlabel("μ* (mean |elementary effect|)")
                 ax.set_ylabel("σ (std of elementary effects)")
                 ax.set_title(figure_title(problem, response, "Morris μ*, σ"), fontsize=10)
                 ax.set_xlim(left=0)
                 ax.set_ylim(bottom=0)
-            axes[0][0].legend(fontsize=8)
+            handles, labels = axes[0][0].get_legend_handles_labels()
+            fig.legend(handles, labels, loc="lower center", ncol=2, fontsize=8, frameon=False)
+            fig.tight_layout(rect=(0, 0.12, 1, 1))  # the legend under the panels, clear of labels
             save_figure(fig, folder / f"mu_sigma_{stem}")
             figures["mu_sigma"][problem] = f"figures/mu_sigma_{stem}"
         fig = _bars(sensitivity, rows, problem)
