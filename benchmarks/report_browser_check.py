@@ -9,6 +9,8 @@ so that the page's viewport tag decides its layout), each with WebGL on and off,
   inside their own scrolling box are allowed to be wider);
 - every interactive front is drawn (its points are in the page), also without WebGL;
 - the console shows no error, and the page makes no network request (only files beside it);
+- with videos: a play link of a videos table plays its video in the page's player, and a click
+  on a point without a video clears the player again;
 
 With ``--screenshots`` it keeps a full-page screenshot of each case in ``REPORT_DIR/checks/``.
 Needs Chromium and chromedriver (Debian: ``apt-get install chromium chromium-driver``) and
@@ -66,6 +68,31 @@ return Array.from(document.querySelectorAll('.plotly-graph-div')).map(function (
           webgl_box: /WebGL is not supported/.test(div.textContent),
           legend: div.querySelectorAll('.legend .traces').length};
 });
+"""
+
+
+# Play the first video of the page from its table's link, then click (as plotly reports a click)
+# a point of the same plot that has no video; say what the player showed after each step.
+_PLAYER = """
+const link = document.querySelector('details a[onclick]');
+if (!link) { return null; }
+const key = link.getAttribute('onclick').match(/omopsoPlay\\("([^"]+)"/)[1];
+link.click();
+const video = document.getElementById('video-' + key);
+const caption = document.getElementById('caption-' + key);
+const played = {shown: video.style.display, src: video.getAttribute('src') || '',
+                caption: caption.textContent};
+const plot = document.getElementById('front-' + key);
+let cleared = null;
+plot.data.forEach(function (trace) {
+  if (cleared || !trace.customdata) { return; }
+  const i = trace.customdata.findIndex(function (row) { return !row[4]; });
+  if (i < 0) { return; }
+  plot.emit('plotly_click', {points: [{data: trace, pointNumber: i}]});
+  cleared = {shown: video.style.display, src: video.getAttribute('src') || '',
+             caption: caption.textContent, empty: caption.getAttribute('data-empty')};
+});
+return {played: played, cleared: cleared};
 """
 
 
@@ -156,6 +183,17 @@ def check_case(
         if scroll > inner:
             failures.append(f"{label}: the page scrolls sideways ({scroll} px for {inner} px)")
         failures += [f"{label}: cut off: {e}" for e in driver.execute_script(_CUT_OFF)]
+        player = driver.execute_script(_PLAYER)
+        if player is not None:
+            played, cleared = player["played"], player["cleared"]
+            if played["shown"] != "block" or not played["src"].endswith(".mp4"):
+                failures.append(f"{label}: a video table's play link does not play: {played}")
+            if cleared is not None and (
+                cleared["shown"] != "none"
+                or cleared["src"]
+                or cleared["caption"] != cleared["empty"]
+            ):
+                failures.append(f"{label}: a point without a video leaves the player: {cleared}")
         for entry in driver.get_log("browser"):
             if entry["level"] == "SEVERE":
                 failures.append(f"{label}: console error: {entry['message']}")

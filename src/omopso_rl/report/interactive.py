@@ -27,6 +27,7 @@ EMPTY_CAPTION = (
 )
 
 PLOTLY_JS = "plotly.min.js"
+SHORT_CLIP_SECONDS = 3.0
 REFERENCE_COLOUR = "#555555"
 REFERENCE_MARKER = dict(
     color="rgba(85,85,85,0.35)",
@@ -51,13 +52,20 @@ def _returns_text(names: list[str], point: np.ndarray, decimals: list[int]) -> s
 
 
 def clip_note(video: dict) -> str:
-    """How long a clip plays and why, where the episode ended early (a few-second loop)."""
+    """How long a clip plays and why it is short: the episode ended (the body fell or left its
+    healthy range) or reached the episode cap."""
     seconds = video.get("seconds")
     if seconds is None:
         return ""
-    note = f"{seconds:.2f} s clip of {video.get('steps')} steps, looped"
-    if seconds < 3:
-        note += " (the episode ended there: the policy fell or left the healthy range)"
+    steps = video.get("steps")
+    steps = int(sum(steps)) if isinstance(steps, (list, tuple)) else steps
+    cap = video.get("max_episode_steps")
+    note = f"{seconds:.2f} s clip of {steps} steps, looped"
+    if seconds < SHORT_CLIP_SECONDS:
+        if cap is not None and steps is not None and steps >= cap:
+            note += f" (the episode cap of {cap} steps)"
+        else:
+            note += " (the episode ended there: the body fell or left its healthy range)"
     return note
 
 

@@ -92,7 +92,8 @@ def _videos_html(env: str, summary: dict) -> str:
                 f"<td><a href='{html.escape(video['file'])}' onclick=\"{play}\">play</a></td>"
                 "</tr>"
             )
-    short = [v for e in per.values() for v in e["videos"].values() if clip_note(v).count("ended")]
+    short = [v for e in per.values() for v in e["videos"].values() if "ended" in clip_note(v)]
+    capped = [v for e in per.values() for v in e["videos"].values() if "cap" in clip_note(v)]
     note = (
         f"<p class='note'>{len(short)} clips last under 3 s: their episode ended early (the "
         "environment stops an episode once the body falls or leaves its healthy range); "
@@ -100,6 +101,11 @@ def _videos_html(env: str, summary: dict) -> str:
         if short
         else ""
     )
+    if capped:
+        note += (
+            f"<p class='note'>{len(capped)} clips last under 3 s because the study caps "
+            "episodes at that many steps; they loop.</p>"
+        )
     return (
         f"<details><summary>{len(rows)} videos of {html.escape(env)}: returns of the rendered "
         "episode (the points show held-out means); play opens it in the player above"

@@ -60,8 +60,8 @@ def render_videos(
     row of ``front.csv`` behind each point of that final set.
 
     Returns env -> algorithm -> {"trial", "index" (index.json, relative to ``out_dir``),
-    "videos": {policy (str): {"file", "roles", "returns", "steps", "seconds"}}} (``seconds``:
-    how long the clip plays).
+    "videos": {policy (str): {"file", "roles", "returns", "steps", "seconds",
+    "max_episode_steps"}}} (``seconds``: how long the clip plays).
     """
     by_key = {(r.env, r.algorithm, r.trial): r for r in runs}
     written: dict = {}
@@ -96,6 +96,7 @@ def render_videos(
                         "returns": v["returns"],
                         "steps": v["steps"],
                         "seconds": v["frames"] / index["fps"] if index.get("fps") else None,
+                        "max_episode_steps": index.get("max_episode_steps"),
                     }
                     for v in index["videos"]
                 },
