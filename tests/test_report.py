@@ -570,7 +570,8 @@ def test_report_arrows_follow_the_chosen_reference(study, tmp_path):
         assert cells["nsga2"]["vs_reference"] is None
         assert cells["omopso"]["vs_reference"] in ("better", "worse", "tie")
     assert "significantly better than NSGA-II" in (out / "index.html").read_text()
-    assert "NSGA-II significantly" in (out / "table.tex").read_text()
+    assert "significantly better than NSGA-II" in (out / "table.tex").read_text()
+    assert "NSGA-II (reference)" in (out / "table.md").read_text()
 
 
 def test_sample_efficiency_finds_the_first_generation_that_reaches_the_target():

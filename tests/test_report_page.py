@@ -17,7 +17,7 @@ from test_report import ENVIRONMENTS, RADIUS, TRAINING, TRIALS, write_synthetic_
 
 from omopso_rl import jobs
 from omopso_rl.report import build_report
-from omopso_rl.report.interactive import front_figure
+from omopso_rl.report.interactive import clip_note, front_figure
 from omopso_rl.report.legend import equal_indicator_notes
 from omopso_rl.report.page import _videos_html
 from omopso_rl.statistics import Observation, summarise
@@ -265,3 +265,7 @@ def test_video_table_plays_in_the_page_and_explains_short_clips():
     assert "<td class='num'>12.35</td><td class='num'>0.500</td>" in text
     assert "<td class='num'>0.24</td>" in text and "episode ended early" in text
     assert 'onclick="return omopsoPlay(' in text and "held-out means" in text
+    # a clip cut by the study's episode cap says so, not that the body fell
+    capped = clip_note({"seconds": 0.36, "steps": [40], "max_episode_steps": 40})
+    assert capped.startswith("0.36 s clip of 40 steps") and "episode cap of 40 steps" in capped
+    assert "fell" in clip_note({"seconds": 0.24, "steps": [30], "max_episode_steps": 1000})
