@@ -237,7 +237,7 @@ def _test_title(cell: dict) -> str:
 def table_html(summary: dict) -> str:
     """Table 1 as an HTML table (marks as CSS classes; each arrow's p-value and Vargha-Delaney
     A12 as the cell's tooltip)."""
-    head = "".join(f"<th>{INDICATOR_LABELS[i]}</th>" for i in summary["indicators"])
+    head = "".join(f"<th class='num'>{INDICATOR_LABELS[i]}</th>" for i in summary["indicators"])
     decimals = table_decimals(summary)
     body = []
     for env, algorithm, cells in table_rows(summary):
