@@ -357,7 +357,7 @@ def test_the_report_of_a_paired_study_shows_the_signed_rank_test(paired_referenc
     row = next(r for r in _table(out) if r["algorithm"] == "moead" and r["indicator"] == "hv")
     assert row["test"] == "signed-rank"
     assert float(row["p_value"]) == expected["p_value"]
-    assert float(row["paired_effect"]) == expected["paired_effect"]
+    assert float(row["paired_effect_row"]) == pytest.approx(1.0 - expected["paired_effect"])
     cell = summary["hv"]["cells"]["mo-swimmer-v5"]["moead"]
     assert cell["paired_effect"] == expected["paired_effect"]
     assert "signed-rank" in (out / "index.html").read_text()
@@ -385,7 +385,7 @@ def test_the_signed_rank_test_of_an_unpaired_study_is_refused(unpaired_reference
     assert main(["report", str(folder), "--out", str(out)]) == 0
     summary = json.loads((out / "summary.json").read_text())
     assert "paired" not in summary and "test" not in summary
-    assert "test" not in _table(out)[0] and "paired_effect" not in _table(out)[0]
+    assert "test" not in _table(out)[0] and "paired_effect_row" not in _table(out)[0]
 
 
 def _benchmark():

@@ -45,6 +45,7 @@ from ..render import Rendering, check_video_writer
 from ..statistics import REFERENCE_ALGORITHM, TESTS, Observation, json_ready, summarise
 from .budget import budget_fractions, run_costs, write_budget_tables
 from .figures import BAND, CENTRE, FRONT_SOURCE, best_trial_fronts, draw_figures
+from .format import returns_decimals
 from .interactive import front_html, write_plotly_js
 from .loading import (
     RunResult,
@@ -69,6 +70,7 @@ from .numbers import (
     sample_efficiency,
 )
 from .page import write_index
+from .provenance import provenance, write_provenance
 from .tables import (
     EFFICIENCY_FIELDS,
     efficiency_markdown,
@@ -123,6 +125,7 @@ def _reference_info(
             "ideal": ideal,
             "nadir": nadir,
             "file": f"{folder}/{safe_name(env)}.csv",
+            "returns_decimals": returns_decimals(reference),
         }
     return info
 
@@ -160,6 +163,7 @@ def build_report(
     progress: bool = True,
     test: str | None = None,
     force: bool = True,
+    command: list[str] | None = None,
 ) -> dict:
     """Write the whole report of the runs under ``results_dir`` into ``out_dir``; return summary.
 
@@ -173,6 +177,7 @@ def build_report(
     ``video_rendering``, default :data:`REPORT_RENDERING`); without OpenGL this fails at once,
     in one line, before anything is written, as it does without imageio-ffmpeg.
     ``force``: replace a report folder already at ``out_dir`` (never any other folder).
+    ``command``: the command line that made the report, for ``provenance.json`` and the page.
 
     The report is built in a temporary folder beside ``out_dir`` and moved into place once
     complete, under a lock (``.<name>.lock`` beside it): an interruption or a full disk leaves
@@ -206,6 +211,7 @@ def build_report(
                 rendering if videos else None,
                 progress,
                 test,
+                command,
             )
 
 
@@ -220,6 +226,7 @@ def _write_report(
     video_rendering: Rendering | None,
     progress: bool,
     test: str | None,
+    command: list[str] | None,
 ) -> dict:
     """:func:`build_report`'s work, written into the (new, empty) folder ``out_dir``."""
     runs, skipped = load_results(results_dir, warn)
@@ -322,6 +329,7 @@ def _write_report(
             references[env],
             objective_names[env],
             rendered.get(env),
+            "held-out mean" if returns == "held-out" else "training mean",
         )
         for env in summary["environments"]
     }
@@ -358,5 +366,7 @@ def _write_report(
     )
     summary = json_ready(summary)
     (out_dir / "summary.json").write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
-    write_index(out_dir, summary, figures, x_axis, interactive)
+    info = provenance(results_dir, runs, command)
+    write_provenance(out_dir, info)
+    write_index(out_dir, summary, figures, x_axis, interactive, info)
     return summary
