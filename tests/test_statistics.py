@@ -343,7 +343,9 @@ def test_summary_pairs_trials_for_the_signed_rank_test():
     paired = summarise(observations, test="signed-rank", paired=True)
     assert paired["paired"] is True and paired["test"] == "signed-rank"
     cell = paired["hv"]["cells"]["env_a"]["nsga2"]
-    assert cell["vs_reference"] == "better" and cell["arrow"] == "↑"
+    # the reference better: the row's arrow says the row is worse
+    assert cell["vs_reference"] == "better" and cell["row_vs_reference"] == "worse"
+    assert cell["arrow"] == "↓"
     assert cell["paired_effect"] == 1.0
     assert cell["p_value"] == pytest.approx(2 / 2**12)
     assert cell["a12"] == unpaired["hv"]["cells"]["env_a"]["nsga2"]["a12"]
