@@ -98,6 +98,8 @@ def test_population_size_is_pop_size(name, env_id, n_obj):
     "env_id", ["deep-sea-treasure-v0", "mo-mountaincar-v0", "mo-reacher-v5"]
 )  # 2, 3 and 4 objectives
 def test_equal_budgets(name, env_id):
+    if name == "como-cmaes" and env_id != "deep-sea-treasure-v0":
+        pytest.skip("COMO-CMA-ES is bi-objective (refused on more objectives: test_panel.py)")
     pop_size, generations, episodes, cap = 6, 3, 2, 4
     record = run(
         RunSpec(

@@ -21,21 +21,42 @@ run (all algorithms and trials), as in the paper.
 - ``gd_plus``: mean over the front's points of the same distance to the nearest reference point.
   IGD+ and GD+ are in reward units, lower is better, 0 for the reference front itself.
 
-Rows holding a non-finite value are left out; an empty front scores HV 0 and IGD+/GD+ NaN.
+The MORL literature's two further numbers (:data:`UTILITY_NAMES`), reported beside them:
+
+- ``eum``: the expected utility metric (Zintgraf et al. 2015), the mean over the weight vectors
+  ``W`` of :func:`utility_weights` of the best weighted-sum return on the front,
+  ``mean_w max_p w . p``, in reward units (raw returns, higher is better). ``W`` is
+  morl-baselines' ``equally_spaced_weights(m, 50)``: pymoo's Riesz s-energy directions, 50 of
+  them, seed 42, so that a value compares with the MORL papers that use it;
+- ``cardinality``: the number of distinct points on the non-dominated front.
+
+Rows holding a non-finite value are left out; an empty front scores HV 0 and IGD+/GD+ NaN
+(EUM NaN, cardinality 0).
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
+from functools import lru_cache
 
 import moocore
 import numpy as np
+from pymoo.util.ref_dirs import get_reference_directions
 
 from .evaluation import DIVERGED_RETURN
 
 INDICATOR_NAMES: tuple[str, ...] = ("hv", "igd_plus", "gd_plus")
-HIGHER_IS_BETTER: dict[str, bool] = {"hv": True, "igd_plus": False, "gd_plus": False}
+UTILITY_NAMES: tuple[str, ...] = ("eum", "cardinality")
+HIGHER_IS_BETTER: dict[str, bool] = {
+    "hv": True,
+    "igd_plus": False,
+    "gd_plus": False,
+    "eum": True,
+    "cardinality": True,
+}
+EUM_WEIGHTS = 50  # morl-baselines' equally_spaced_weights(m, 50)
+EUM_SEED = 42  # its seed of the Riesz s-energy directions
 HV_REFERENCE_POINT = 1.1  # in normalised objectives: worst bound + 0.1 x range
 
 
@@ -199,3 +220,34 @@ def compute_indicators(
     if bounds is not None:
         functions["hv"] = lambda p, _: bounded_hypervolume(p, bounds)
     return {name: function(points, reference) for name, function in functions.items()}
+
+
+@lru_cache(maxsize=16)
+def _utility_weights(n_objectives: int, n_weights: int, seed: int) -> np.ndarray:
+    return get_reference_directions("energy", n_objectives, n_weights, seed=seed)
+
+
+def utility_weights(
+    n_objectives: int, n_weights: int = EUM_WEIGHTS, seed: int = EUM_SEED
+) -> np.ndarray:
+    """The ``(n_weights, m)`` weight vectors of EUM: Riesz s-energy directions on the simplex."""
+    return _utility_weights(int(n_objectives), int(n_weights), int(seed)).copy()
+
+
+def expected_utility(points: np.ndarray, weights: np.ndarray | None = None) -> float:
+    """EUM of ``points`` (reward units, higher is better): ``mean_w max_p w . p``."""
+    points = _as_points(points)
+    if len(points) == 0:
+        return float("nan")
+    weights = utility_weights(points.shape[1]) if weights is None else np.asarray(weights)
+    return float(np.mean(np.max(weights @ points.T, axis=1)))
+
+
+def cardinality(points: np.ndarray) -> float:
+    """The number of distinct non-dominated points of ``points``."""
+    return float(len(non_dominated(points)))
+
+
+def utility_indicators(points: np.ndarray) -> dict[str, float]:
+    """{"eum": ..., "cardinality": ...} of ``points`` (reward units, higher is better)."""
+    return {"eum": expected_utility(points), "cardinality": cardinality(points)}

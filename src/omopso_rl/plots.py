@@ -25,7 +25,13 @@ FIGURE_FORMATS: tuple[str, ...] = ("png", "svg")
 # Display names of the algorithms, in the registry's order.
 ALGORITHM_NAMES: dict[str, str] = {name: entry[0] for name, entry in ALGORITHMS.items()}
 
-INDICATOR_LABELS: dict[str, str] = {"hv": "HV", "igd_plus": "IGD+", "gd_plus": "GD+"}
+INDICATOR_LABELS: dict[str, str] = {
+    "hv": "HV",
+    "igd_plus": "IGD+",
+    "gd_plus": "GD+",
+    "eum": "EUM",
+    "cardinality": "Cardinality",
+}
 
 _MARKERS = ("o", "s", "^", "D", "v", "P", "X", "*")
 

@@ -243,6 +243,7 @@ def summarise(
     observations: Iterable[Observation],
     alpha: float = ALPHA,
     reference: str = REFERENCE_ALGORITHM,
+    indicators: Sequence[str] = INDICATOR_NAMES,
 ) -> dict:
     """Every statistic of the paper's Table 1 and Figure 3, as a JSON-ready dict.
 
@@ -250,11 +251,13 @@ def summarise(
     (``cells``, ``average_ranks``, ``friedman``, ``critical_difference``, ``n_blocks``,
     ``blocks``) and ``overall`` (the same ranking, pooled over every environment × indicator).
     ``reference`` is the algorithm whose rank-sum test against every other fills the arrows.
+    ``indicators``: those summarised (Table 1's by default; the report's Table 2 has EUM and
+    cardinality), the other observations left out.
     """
     grouped = group(observations)
     if not grouped:
         raise UserError("no observations to summarise")
-    indicators = [i for i in INDICATOR_NAMES if i in grouped]
+    indicators = [i for i in indicators if i in grouped]
     algorithms = order_algorithms(
         {a for envs in grouped.values() for c in envs.values() for a in c}
     )

@@ -22,7 +22,7 @@ from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
 from . import jobs
-from .algorithms.registry import ALGORITHMS, check_algorithm
+from .algorithms.registry import ALGORITHMS, check_algorithm, folder_name
 from .envs import check_env_id
 from .errors import UserError
 from .evaluation import DEFAULT_ENGINE, ENGINES
@@ -89,7 +89,8 @@ class Job:
         return f"{self.env_id} {self.algorithm} trial {self.trial}"
 
     def folder(self, out: Path) -> Path:
-        return Path(out) / "runs" / self.env_id / self.algorithm / f"trial_{self.trial:02d}"
+        algorithm = folder_name(self.algorithm)
+        return Path(out) / "runs" / self.env_id / algorithm / f"trial_{self.trial:02d}"
 
 
 @dataclass(frozen=True)
@@ -218,8 +219,15 @@ def check_algorithm_options(source: str, options) -> None:
     if not isinstance(options, dict):
         raise UserError(f"{source}: [algorithm_options] must hold one table per algorithm")
     for name, table in options.items():
-        if name not in ALGORITHMS:
-            raise UserError(f"{source}: unknown algorithm in [algorithm_options.{name}]")
+        if name not in ALGORITHMS:  # a factory path or an installed package's algorithm
+            try:
+                check_algorithm(name)
+            except UserError as error:
+                if ":" in name:  # a factory that does not resolve: say why
+                    raise UserError(f"{source}: {error}") from None
+                raise UserError(
+                    f"{source}: unknown algorithm in [algorithm_options.{name}]"
+                ) from None
         if not isinstance(table, dict):
             raise UserError(f"{source}: [algorithm_options.{name}] must be a table")
 

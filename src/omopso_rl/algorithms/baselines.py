@@ -1,4 +1,4 @@
-"""The four pymoo MOEAs of the comparison: NSGA-II, NSGA-III, MOEA/D and SMS-EMOA.
+"""The pymoo MOEAs of the comparison: NSGA-II, NSGA-III, MOEA/D, SMS-EMOA, SPEA2, AGE-MOEA-II.
 
 Each factory takes ``(pop_size, n_obj, **options)`` like OMOPSO-RL's, so that every algorithm
 shares the network, the weight bounds, the population size, the generations and the episodes
@@ -22,10 +22,12 @@ from math import comb
 from typing import Annotated
 
 import numpy as np
+from pymoo.algorithms.moo.age2 import AGEMOEA2
 from pymoo.algorithms.moo.moead import MOEAD
 from pymoo.algorithms.moo.nsga2 import NSGA2
 from pymoo.algorithms.moo.nsga3 import NSGA3
 from pymoo.algorithms.moo.sms import SMSEMOA
+from pymoo.algorithms.moo.spea2 import SPEA2, SPEA2Survival
 from pymoo.core.algorithm import Algorithm
 from pymoo.util.ref_dirs import get_reference_directions
 
@@ -133,3 +135,23 @@ def make_smsemoa(
         pop_size=pop_size,
         **_given(eliminate_duplicates=eliminate_duplicates, normalize=normalize),
     )
+
+
+def make_spea2(pop_size: int, n_obj: int, *, eliminate_duplicates: bool | None = None) -> Algorithm:
+    """SPEA2 with pymoo's defaults (SBX, polynomial mutation, ``pop_size`` offspring).
+
+    Its survival is built anew for every run: pymoo's default instance, shared by every SPEA2 of
+    a process, keeps the normalisation of the runs before.
+    """
+    return SPEA2(
+        pop_size=pop_size,
+        survival=SPEA2Survival(normalize=True),
+        **_given(eliminate_duplicates=eliminate_duplicates),
+    )
+
+
+def make_agemoea2(
+    pop_size: int, n_obj: int, *, eliminate_duplicates: bool | None = None
+) -> Algorithm:
+    """AGE-MOEA-II with pymoo's defaults (SBX, polynomial mutation, ``pop_size`` offspring)."""
+    return AGEMOEA2(pop_size=pop_size, **_given(eliminate_duplicates=eliminate_duplicates))

@@ -34,7 +34,8 @@ def add_parser(subparsers) -> None:
     parser.add_argument(
         "--algorithm",
         default="omopso",
-        help=f"one of {', '.join(ALGORITHMS)} (default: %(default)s)",
+        help=f"one of {', '.join(ALGORITHMS)} (default: %(default)s), or a factory "
+        "package.module:function (docs/extending.md)",
     )
     parser.add_argument(
         "--pop-size",

@@ -8,6 +8,10 @@
   returns the report shows: held-out (default) or training (``returns``);
 - ``indicators.csv``: HV, IGD+ and GD+ of every run at every generation, on training returns;
 - ``ranks.md``: average ranks, Friedman test and Nemenyi CD per indicator and pooled;
+- ``table_utility.md``, ``.tex``, ``.csv``, ``ranks_utility.md``, ``eum_weights/<env>.csv``:
+  Table 2, the expected utility metric (EUM) and the front's cardinality with the statistics
+  of Table 1, on the same returns (:mod:`omopso_rl.report.utility`); their rows also join
+  ``indicators.csv`` and ``final_indicators.csv``;
 - ``table.md``, ``table.tex``, ``table.csv``: Table 1 (final sets, mean ± std, best and
   second marks, rank-sum arrows of the reference algorithm against each other one);
 - ``sample_efficiency.csv``, ``sample_efficiency.md``: the environment steps each algorithm needs
@@ -36,6 +40,7 @@ from ..errors import UserError
 from ..indicators import HV_REFERENCE_POINT, HVBounds, normalisation_bounds, reference_front
 from ..render import Rendering, check_opengl
 from ..statistics import REFERENCE_ALGORITHM, Observation, json_ready, summarise
+from . import utility
 from .figures import BAND, CENTRE, FRONT_SOURCE, best_trial_fronts, draw_figures
 from .interactive import front_html, write_plotly_js
 from .loading import RunResult, Warn, load_results, require_held_out, safe_name, warn_stderr
@@ -211,11 +216,14 @@ def build_report(
         writer = csv.writer(handle)
         writer.writerow(["env", "algorithm", "trial", "generation", "indicator", "value"])
         writer.writerows([*row[:5], repr(float(row[5]))] for row in rows)
+        writer.writerows([*row[:5], repr(float(row[5]))] for row in utility.generation_rows(runs))
     finals_rows = final_rows(runs, finals, references, bounds or None)
+    utility_rows = utility.final_rows(runs, finals)
     with open(out_dir / "final_indicators.csv", "w", newline="") as handle:
         writer = csv.writer(handle)
         writer.writerow(["env", "algorithm", "trial", "indicator", "value", "returns"])
         writer.writerows([*row[:4], repr(float(row[4])), returns] for row in finals_rows)
+        writer.writerows([*row[:4], repr(float(row[4])), returns] for row in utility_rows)
 
     observations = [Observation(*row) for row in finals_rows]
     summary = summarise(observations, reference=reference_algorithm)
@@ -236,6 +244,10 @@ def build_report(
     (out_dir / "ranks.md").write_text(ranks_markdown(summary), encoding="utf-8")
     (out_dir / "table.tex").write_text(table_latex(summary), encoding="utf-8")
     write_table_csv(summary, out_dir / "table.csv")
+    summary["utility"] = utility.utility_summary(
+        utility_rows, reference_algorithm, summary, objective_names
+    )
+    utility.write_utility(out_dir, summary["utility"], objective_names)
     figures = draw_figures(
         out_dir, summary, runs, observations, references, objective_names, curves, x_axis, finals
     )

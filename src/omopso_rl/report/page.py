@@ -10,6 +10,8 @@ from .figures import BAND, CENTRE, FRONT_SOURCE
 from .interactive import PLOTLY_JS
 from .loading import safe_name
 from .tables import ranks_html, returns_caption, table_html
+from .utility import FILES as UTILITY_FILES
+from .utility import utility_html
 
 _CSS = """
 body { font-family: sans-serif; max-width: 1300px; margin: 2em auto; padding: 0 1em; color: #222; }
@@ -198,6 +200,7 @@ def write_index(
         _figure_html(stem, INDICATOR_LABELS.get(name, "Overall"))
         for name, stem in figures["cd"].items()
     ]
+    parts.append(utility_html(summary))
     links = [
         "summary.json",
         "final_indicators.csv",
@@ -207,6 +210,7 @@ def write_index(
         "table.csv",
         "sample_efficiency.csv",
         "ranks.md",
+        *(UTILITY_FILES if summary.get("utility") else ()),
     ]
     links += [
         entry["index"] for per in summary.get("videos", {}).values() for entry in per.values()

@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..algorithms.registry import check_algorithm, kind, make_algorithm
+from ..algorithms.registry import check_algorithm, folder_name, kind, make_algorithm
 from ..envs import check_env_id, describe
 from ..errors import UserError
 from ..evaluation import DEFAULT_ENGINE, ENGINES
@@ -106,7 +106,7 @@ class Job:
             Path(out)
             / "runs"
             / self.problem
-            / self.algorithm
+            / folder_name(self.algorithm)
             / f"point_{self.point:04d}"
             / f"replicate_{self.replicate:02d}"
         )
