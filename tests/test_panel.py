@@ -147,6 +147,7 @@ def test_budget_split_and_default_counts():
     assert split(7, 3) == [3, 2, 2]
     assert weighted_sum_count(20, 2) == 5 and weighted_sum_count(4, 2) == 2
     assert weighted_sum_count(20, 6) == 6 and weighted_sum_count(3, 2) == 1
+    assert weighted_sum_count(6, 4) == 1  # fewer than 2 x 4 candidates: one, equal weights
     assert kernel_count(20) == 4 and kernel_count(6) == 2 and kernel_count(4) == 1
 
 
@@ -189,13 +190,14 @@ def test_como_reference_point_is_the_first_nadir_plus_a_margin():
         ("como-cmaes", {}, "bi-objective"),
         ("cmaes-ws", {"n_weights": 11}, "n_weights must be at most"),
         ("cmaes-ws", {"sigma0": 0.0}, "sigma0"),
+        ("cmaes-ws", {"n_weights": 2, "n_obj": 3}, "at least the 3 objectives"),
         ("mopso-cd", {"archive_size": 0}, "archive_size"),
         ("cmopso", {"mutation_rate": 2.0}, "mutation_rate"),
         ("spea2", {"crossover": 1}, "unknown option"),
     ],
 )
 def test_bad_settings_are_one_line_errors(name, options, message):
-    n_obj = 3 if name == "como-cmaes" else 2
+    n_obj = options.pop("n_obj", 3 if name == "como-cmaes" else 2)
     with pytest.raises(UserError, match=message):
         make_algorithm(name, 20, n_obj, options)
 

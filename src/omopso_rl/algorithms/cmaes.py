@@ -217,8 +217,10 @@ class COMOCMAES(AskTellCMA):
 
 def weighted_sum_count(pop_size: int, n_obj: int) -> int:
     """The default number of weight vectors of ``cmaes-ws``: ``pop_size // 4`` (CMA-ES of about
-    four candidates each), at least ``n_obj`` and at most ``pop_size // 2``."""
-    return max(1, min(max(n_obj, pop_size // 4), pop_size // 2))
+    four candidates each), at least ``n_obj`` and at most ``pop_size // 2``; one (equal
+    weights) where ``pop_size`` is below ``2 n_obj``."""
+    count = min(max(n_obj, pop_size // 4), pop_size // 2)
+    return count if count >= n_obj else 1
 
 
 def kernel_count(pop_size: int) -> int:
@@ -240,6 +242,11 @@ def make_cmaes_ws(
         raise UserError(
             f"cmaes-ws: n_weights must be at most pop_size / 2 = {pop_size // 2} (two "
             f"candidates per CMA-ES and generation), got {n_weights}"
+        )
+    if 1 < n_weights < n_obj:
+        raise UserError(
+            f"cmaes-ws: n_weights must be 1 (equal weights) or at least the {n_obj} objectives, "
+            f"got {n_weights}"
         )
     sigma0 = SIGMA0_FRACTION if sigma0 is None else sigma0
     return WeightedSumCMAES(pop_size, n_obj, n_weights, sigma0=sigma0)
