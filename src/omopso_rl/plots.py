@@ -45,12 +45,19 @@ def _algorithm_style(algorithms: Sequence[str]) -> dict[str, dict]:
     """One colour and marker per algorithm, stable across every figure of a report."""
     known = list(ALGORITHM_NAMES)
     order = [a for a in known if a in algorithms] + sorted(a for a in algorithms if a not in known)
-    cmap = plt.get_cmap("tab10")
     styles = {}
     for a in algorithms:
         i = known.index(a) if a in known else len(known) + order.index(a)
-        styles[a] = {"color": cmap(i % 10), "marker": _MARKERS[i % len(_MARKERS)]}
+        styles[a] = {"color": algorithm_colour(i), "marker": _MARKERS[i % len(_MARKERS)]}
     return styles
+
+
+def algorithm_colour(i: int) -> tuple:
+    """The colour of the ``i``-th algorithm: tab10's ten, then Dark2's eight (the panel's
+    algorithms beyond the first ten keep colours of their own)."""
+    if i < 10:
+        return plt.get_cmap("tab10")(i)
+    return plt.get_cmap("Dark2")((i - 10) % 8)
 
 
 _PLOTLY_SYMBOLS = {

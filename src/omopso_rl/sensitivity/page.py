@@ -212,11 +212,11 @@ def write_outputs(sensitivity: Sensitivity, out: Path, source: str | None = None
 
 
 def _colour(algorithm: str):
-    import matplotlib.pyplot as plt
+    from ..plots import algorithm_colour
 
     known = list(ALGORITHMS)
     index = known.index(algorithm) if algorithm in known else len(known)
-    return plt.get_cmap("tab10")(index % 10)
+    return algorithm_colour(index)
 
 
 def _select(rows: list[dict], problem: str, response: str, algorithm: str) -> list[dict]:
