@@ -251,3 +251,30 @@ def test_quality_floor_on_a_known_front(name, problem_name, generations, floor):
     X = rng.uniform(problem.xl, problem.xu, (20 * (generations + 1), problem.n_var))
     random = problem.inner.evaluate(X, return_values_of=["F"])
     assert moocore.hypervolume(random, ref=reference) < floor
+
+
+# --- sensitivity analysis ------------------------------------------------------------------------
+
+
+def test_a_sensitivity_analysis_takes_the_panels_options(tmp_path):
+    from omopso_rl.sensitivity.settings import load
+
+    path = tmp_path / "panel.toml"
+    path.write_text(
+        "[sensitivity]\nseed = 1\nalgorithms = ['cmaes-ws', 'como-cmaes']\nproblems = ['zdt1']\n"
+        "method = 'morris'\ntrajectories = 2\nlevels = 4\nreplicates = 1\n"
+        "[run]\nevaluations = 60\n[parameters]\npop_size = [6, 12]\nsigma0 = [0.05, 0.5]\n"
+    )
+    sensitivity = load(path)
+    assert sensitivity.names == ["pop_size", "sigma0"]
+    pop_size, options = sensitivity.options_at("como-cmaes", [9.0, 0.3])
+    assert pop_size == 9 and options == {"sigma0": 0.3}
+    job = next(j for j in sensitivity.jobs() if j.algorithm == "cmaes-ws")
+    spec = sensitivity.spec(job)
+    assert spec.generations == 60 // spec.pop_size - 1
+    record = run(spec)
+    assert record.history["evaluations"][-1] == (spec.generations + 1) * spec.pop_size
+    bad = path.read_text().replace("sigma0 = [0.05, 0.5]", "archive_size = [10, 20]")
+    path.write_text(bad)
+    with pytest.raises(UserError, match="archive_size"):
+        load(path)
