@@ -141,7 +141,7 @@ def test_indicators_csv_has_every_generation_and_matches_pymoo(report):
     rows = read_rows(report / "indicators.csv")
     assert list(rows[0]) == ["env", "algorithm", "trial", "generation", "indicator", "value"]
     runs = len(ENVIRONMENTS) * len(RADIUS) * TRIALS
-    assert len(rows) == runs * (GENERATIONS + 1) * 3
+    assert len(rows) == runs * (GENERATIONS + 1) * 5  # HV, IGD+, GD+; EUM, cardinality
     assert {int(r["generation"]) for r in rows} == set(range(GENERATIONS + 1))
     value = {
         (r["env"], r["algorithm"], r["trial"], r["generation"], r["indicator"]): float(r["value"])
@@ -417,7 +417,7 @@ def test_default_report_uses_held_out_returns_and_says_so(default_report):
     assert {r["returns"] for r in read_rows(default_report / "table.csv")} == {"held-out"}
     finals = read_rows(default_report / "final_indicators.csv")
     assert {r["returns"] for r in finals} == {"held-out"}
-    assert len(finals) == len(ENVIRONMENTS) * len(RADIUS) * TRIALS * 3
+    assert len(finals) == len(ENVIRONMENTS) * len(RADIUS) * TRIALS * 5  # Table 1's, Table 2's
     # the evolution stays on training returns, against the training reference front
     assert summary["evolution"]["returns"] == "training"
     for env, m in ENVIRONMENTS.items():
