@@ -126,7 +126,7 @@ def table(rows: list[dict], problems: list[str], algorithms: list[str]) -> str:
         for a in algorithms:
             m = means[a]
             text = "–" if m is None else f"{m:.4f}"
-            cells.append(f"**{text}**" if m is not None and m == best else text)
+            cells.append(f"**{text}**" if m is not None and m == best and best > 0 else text)
         lines.append(f"| {LABELS.get(p, p.upper())} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
