@@ -102,6 +102,10 @@ def test_a_factory_that_returns_no_algorithm_is_refused(example):
     )
     assert result.returncode != 0 and "not a pymoo Algorithm" in result.stderr
     assert len(result.stderr.strip().splitlines()) == 1
+    (example / "mypackage" / "broken.py").write_text("raise ValueError('broken')\n")
+    result = _cli(["run", "--env", "zdt1", "--algorithm", "mypackage.broken:make"], example)
+    assert result.returncode != 0 and "fails to import (ValueError: broken)" in result.stderr
+    assert len(result.stderr.strip().splitlines()) == 1
 
 
 def test_an_installed_packages_entry_point_names_an_algorithm(example):

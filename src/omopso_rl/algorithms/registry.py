@@ -116,6 +116,11 @@ def resolve_factory(name: str) -> Callable:
             imported = import_module(module)
         except ImportError as error:
             raise UserError(f"algorithm {name!r}: no module {module!r} ({error})") from None
+        except Exception as error:  # a module that fails while it is imported
+            message = f"{type(error).__name__}: {error}".splitlines()[0]
+            raise UserError(
+                f"algorithm {name!r}: module {module!r} fails to import ({message})"
+            ) from None
         factory = imported
         for part in attribute.split("."):
             factory = getattr(factory, part, None)
