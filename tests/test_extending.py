@@ -103,7 +103,9 @@ def test_a_factory_that_returns_no_algorithm_is_refused(example):
     assert result.returncode != 0 and "not a pymoo Algorithm" in result.stderr
     assert len(result.stderr.strip().splitlines()) == 1
     (example / "mypackage" / "broken.py").write_text("raise ValueError('broken')\n")
-    result = _cli(["run", "--env", "zdt1", "--algorithm", "mypackage.broken:make"], example)
+    result = _cli(
+        ["run", "--env", "zdt1", "--algorithm", "mypackage.broken:make", "--out", "b"], example
+    )
     assert result.returncode != 0 and "fails to import (ValueError: broken)" in result.stderr
     assert len(result.stderr.strip().splitlines()) == 1
 
