@@ -328,6 +328,7 @@ def summarise(
     reference: str = REFERENCE_ALGORITHM,
     test: str = "rank-sum",
     paired: bool = False,
+    indicators: Sequence[str] = INDICATOR_NAMES,
 ) -> dict:
     """Every statistic of the paper's Table 1 and Figure 3, as a JSON-ready dict.
 
@@ -338,6 +339,8 @@ def summarise(
     latter paired by trial) against every other fills the arrows. With ``paired`` (a paired
     study) the summary also says ``paired`` and ``test``, and each tested cell has its
     ``paired_effect``; without, it is what it was before paired studies existed.
+    ``indicators``: those summarised (Table 1's by default; the report's Table 2 has EUM and
+    cardinality), the other observations left out.
     """
     if test not in TESTS:
         raise UserError(f"unknown test {test!r}; choose one of {', '.join(TESTS)}")
@@ -348,7 +351,7 @@ def summarise(
     grouped = group(observations)
     if not grouped:
         raise UserError("no observations to summarise")
-    indicators = [i for i in INDICATOR_NAMES if i in grouped]
+    indicators = [i for i in indicators if i in grouped]
     algorithms = order_algorithms(
         {a for envs in grouped.values() for c in envs.values() for a in c}
     )

@@ -13,6 +13,8 @@ from .interactive import PLAYER_SCRIPT, PLOTLY_JS, caption, clip_note
 from .loading import safe_name
 from .provenance import BUDGETS_FILE, PROVENANCE_FILE, provenance_html
 from .tables import ranks_html, returns_caption, table_html
+from .utility import FILES as UTILITY_FILES
+from .utility import utility_html
 
 _CSS = """
 * { box-sizing: border-box; }
@@ -271,6 +273,7 @@ def write_index(
         _figure_html(stem, INDICATOR_LABELS.get(name, "Overall"))
         for name, stem in figures["cd"].items()
     ]
+    parts.append(utility_html(summary))
     links = [
         "summary.json",
         "final_indicators.csv",
@@ -282,6 +285,7 @@ def write_index(
         "ranks.md",
         PROVENANCE_FILE,
         *([BUDGETS_FILE] if provenance and provenance.get("budgets_file") else []),
+        *(UTILITY_FILES if summary.get("utility") else ()),
     ]
     links += [
         entry["index"] for per in summary.get("videos", {}).values() for entry in per.values()
