@@ -89,6 +89,7 @@ def check_env_id(env_id: str) -> None:
         raise UserError(f"unknown environment id {env_id!r}{hint}")
     missing, extra = missing_packages(env_id)
     if missing:
+        assert extra is not None  # a missing module is one of OPTIONAL_PACKAGES, with its extra
         raise UserError(
             f"{env_id} needs {' and '.join(missing)}, not installed here: {install_hint(extra)}"
         )
@@ -106,6 +107,7 @@ def make_env(env_id: str, max_episode_steps: int | None = None, **kwargs) -> gym
             reason = " ".join(str(error).split()) or type(error).__name__
             raise UserError(f"{env_id} needs a package that cannot be imported: {reason}") from None
         if max_episode_steps is not None:
+            assert env.spec is not None  # gym.make gives every environment its spec
             limit = env.spec.max_episode_steps
             if limit is None or max_episode_steps < limit:
                 env = gym.wrappers.TimeLimit(env.unwrapped, max_episode_steps)

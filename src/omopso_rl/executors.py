@@ -166,7 +166,7 @@ class LocalExecutor:
         payload)`` for each report of a running job, and ``lost(item, losses)`` when a job was
         lost with a worker and will be run again.
         """
-        from concurrent.futures import FIRST_COMPLETED, wait
+        from concurrent.futures import FIRST_COMPLETED, Future, wait
         from concurrent.futures.process import BrokenProcessPool
 
         queue = deque(enumerate(items))
@@ -195,7 +195,7 @@ class LocalExecutor:
                 by_token[token] = item
                 if started is not None:
                     started(item)
-            done = set()
+            done: set[Future] = set()
             if not refused:
                 done, _ = wait(running, timeout=POLL_SECONDS, return_when=FIRST_COMPLETED)
             self._drain(progress, by_token)
@@ -317,7 +317,7 @@ class RayExecutor:
         self._started = False
         _single_thread_environment()
         if not self.ray.is_initialized():
-            options = {"include_dashboard": False, "log_to_driver": False}
+            options: dict[str, Any] = {"include_dashboard": False, "log_to_driver": False}
             if address is None:
                 options["num_cpus"] = int(workers or os.cpu_count() or 1)
             else:

@@ -133,8 +133,8 @@ def training_calls_of(record: RunRecord) -> int:
     calls = record.config.get("evaluation_calls")
     if calls is not None:
         return int(calls)
-    evaluations = record.history.get("evaluations", ())
-    return int(evaluations[-1]) if len(evaluations) else 0
+    evaluations = record.history.get("evaluations")
+    return int(evaluations[-1]) if evaluations is not None and len(evaluations) else 0
 
 
 def add_held_out(

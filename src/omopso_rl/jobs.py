@@ -31,7 +31,7 @@ import traceback
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Any, Protocol
+from typing import Any, ClassVar, Protocol, TypeVar
 
 from .errors import UserError
 from .executors import JobFailure, report_progress
@@ -49,7 +49,9 @@ FORMAT_VERSION = 1
 
 
 class Job(Protocol):
-    """What this module needs of a job."""
+    """What this module needs of a job (a dataclass: ``failures.json`` lists its fields)."""
+
+    __dataclass_fields__: ClassVar[dict[str, Any]]
 
     @property
     def label(self) -> str: ...
@@ -58,6 +60,9 @@ class Job(Protocol):
     def seed(self) -> int: ...
 
     def folder(self, out: Path) -> Path: ...
+
+
+JobT = TypeVar("JobT", bound=Job)  # one kind of job (a study's, a sensitivity analysis's)
 
 
 # --------------------------------------------------------------------------------------------
@@ -196,9 +201,9 @@ def check_finished(job: Job, spec: RunSpec, out: Path) -> None:
         raise UserError(f"{job.folder(out)} does not hold the run of {job.label}")
 
 
-def pending_jobs(jobs: Iterable[Job], spec: Callable[[Job], RunSpec], out: Path) -> list[Job]:
+def pending_jobs(jobs: Iterable[JobT], spec: Callable[[JobT], RunSpec], out: Path) -> list[JobT]:
     """The jobs without a run folder; the run folders of the others are checked."""
-    pending = []
+    pending: list[JobT] = []
     for job in jobs:
         if finished(job, out):
             check_finished(job, spec(job), out)
@@ -221,7 +226,7 @@ def read_budget(folder: Path) -> dict[str, int] | None:
     return {k: int(last[k]) for k in BUDGET_FIELDS}
 
 
-def budgets(jobs: Iterable[Job], out: Path, key: Callable[[Job], dict]) -> list[dict]:
+def budgets(jobs: Iterable[JobT], out: Path, key: Callable[[JobT], dict]) -> list[dict]:
     """One row ``{**key(job), evaluations, episodes, steps, diverged}`` per finished job."""
     rows = []
     for job in jobs:
@@ -295,7 +300,7 @@ def execute(item: tuple[Job, RunSpec]) -> RunRecord:
 
 
 def _write_outcome(
-    job: Job, record: RunRecord, out: Path, annotate: Callable[[Job, RunRecord], None] | None
+    job: JobT, record: RunRecord, out: Path, annotate: Callable[[JobT, RunRecord], None] | None
 ) -> JobFailure | None:
     """Annotate and write the run folder of ``job``. An error of this record (a value strict
     JSON cannot hold) is the job's failure, never the driver's; a folder that cannot be written
@@ -327,15 +332,15 @@ class JobsResult:
 
 
 def run_jobs(
-    jobs: Sequence[Job],
-    spec: Callable[[Job], RunSpec],
+    jobs: Sequence[JobT],
+    spec: Callable[[JobT], RunSpec],
     out: Path,
     make_executor: Callable[[int], Any],
     *,
     marker: str,
     executor=None,
-    function: Callable[[tuple[Job, RunSpec]], RunRecord] = execute,
-    annotate: Callable[[Job, RunRecord], None] | None = None,
+    function: Callable[[tuple[JobT, RunSpec]], RunRecord] = execute,
+    annotate: Callable[[JobT, RunRecord], None] | None = None,
     quiet: bool = False,
     desc: str = "study",
     progress: JobsProgress | None = None,
@@ -354,8 +359,8 @@ def run_jobs(
         remove_partial_runs(out)
     pending = pending_jobs(jobs, spec, out)
     already_done = len(jobs) - len(pending)
-    failures: list[tuple[Job, JobFailure]] = []
-    completed: list[Job] = []
+    failures: list[tuple[JobT, JobFailure]] = []
+    completed: list[JobT] = []
     if pending:
         own = executor is None
         if own:

@@ -23,7 +23,7 @@ HEADLESS_GL = {
 }
 
 
-def _no_opengl(backend: str, reason: str) -> UserError:
+def _no_opengl(backend: str, reason: str | BaseException) -> UserError:
     packages = HEADLESS_GL[backend][1]
     reason = " ".join(str(reason).split()).split(". ")[0].rstrip(".")
     return UserError(

@@ -240,8 +240,9 @@ class VideoWriter:
             return
         import imageio.v3 as iio
 
-        with iio.imopen(self.path, "w", plugin="pillow") as gif:
-            gif.write(np.stack(self.frames), duration=1000.0 / self.fps, loop=0)
+        iio.imwrite(
+            self.path, np.stack(self.frames), plugin="pillow", duration=1000.0 / self.fps, loop=0
+        )
 
 
 def render_policy(
@@ -328,7 +329,7 @@ def render_run(
 
     rendering = rendering or Rendering()
     record = load_run(run_dir)
-    require_policies(record, "render")
+    spec = require_policies(record, "render")
     if isinstance(policies, str):
         indices = select_policies(record.front, policies)
     else:
@@ -341,9 +342,9 @@ def render_run(
         env = make_env(record.env_id, max_steps, width=width, height=height)
     except TypeError:  # no width and height: not a MuJoCo environment
         env = None
-    if env is None or getattr(env.unwrapped, "model", None) is None:
+    model = None if env is None else getattr(env.unwrapped, "model", None)
+    if env is None or model is None:
         raise UserError(f"{record.env_id} is not a MuJoCo environment: render draws MuJoCo only")
-    spec = record.policy
     expected = PolicySpec.from_spaces(
         env.observation_space, env.action_space, spec.hidden, spec.activation
     )
@@ -359,7 +360,7 @@ def render_run(
         )
     out_dir = Path(out_dir)
     try:
-        renderer = open_renderer(env.unwrapped.model, width, height)
+        renderer = open_renderer(model, width, height)
         out_dir.mkdir(parents=True, exist_ok=True)
         env_fps = env_frame_rate(env)
         stride = frame_stride(env_fps, rendering.fps, rendering.fmt)

@@ -13,6 +13,7 @@ import shutil
 import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TypeGuard
 
 import numpy as np
 
@@ -79,6 +80,7 @@ class RunRecord:
         discount and its policy architecture, whatever algorithm trained them)."""
         from .evaluation import DEFAULT_ENGINE, EvaluationSettings
 
+        assert self.policy is not None, "a test problem's run has no policies to evaluate"
         return EvaluationSettings(
             env_id=self.env_id,
             episodes=episodes,
@@ -168,8 +170,7 @@ def update_held_out(path: str | Path, record: RunRecord, returns: np.ndarray, in
     record.config, record.held_out = config, returns
 
 
-def _save_policies(path: Path, record: RunRecord) -> None:
-    spec = record.policy
+def _save_policies(path: Path, record: RunRecord, spec: PolicySpec) -> None:
     np.savez(
         path,
         weights=np.asarray(record.weights, dtype=np.float64),
@@ -224,7 +225,7 @@ def _write_run(path: Path, record: RunRecord) -> Path:
                 env_id=record.config["env_id"],
             )
         else:
-            _save_policies(partial / "policies.npz", record)
+            _save_policies(partial / "policies.npz", record, spec)
         columns = [record.history[c] for c in HISTORY_COLUMNS]
         _write_csv(
             partial / "history.csv",
@@ -364,18 +365,19 @@ def load_run(path: str | Path) -> RunRecord:
     )
 
 
-def require_policies(record: RunRecord, command: str) -> None:
-    """Raise a one-line UserError if ``record`` is a run on a test problem (decision vectors,
-    no policies): ``command`` replays policies in an environment."""
+def require_policies(record: RunRecord, command: str) -> PolicySpec:
+    """The policies' spec of ``record``; a one-line UserError if it is a run on a test problem
+    (decision vectors, no policies): ``command`` replays policies in an environment."""
     if record.policy is None:
         raise UserError(
             f"{record.path} is a run on the test problem {record.env_id}: it holds decision "
             f"vectors, not policies, so there is nothing for {command} to replay (its "
             "front.csv holds the exact objectives)"
         )
+    return record.policy
 
 
-def _is_int(value) -> bool:
+def _is_int(value: object) -> TypeGuard[int]:
     return isinstance(value, int) and not isinstance(value, bool)
 
 
@@ -477,7 +479,9 @@ def settings_conflict(configs: list[tuple[Path, dict]]) -> str | None:
     """
     first: dict[tuple, tuple[object, Path]] = {}
     for path, config in configs:
-        study = config.get("study") if isinstance(config.get("study"), dict) else {}
+        study = config.get("study")
+        if not isinstance(study, dict):
+            study = {}
         env = config.get("env_id")
         values = {(key, env): config.get(key) for key in SHARED_SETTINGS}
         values[("study name", None)] = study.get("name")

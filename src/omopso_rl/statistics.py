@@ -49,6 +49,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from numpy.typing import ArrayLike
 from scipy import stats
 
 from .algorithms.registry import ALGORITHMS
@@ -163,31 +164,29 @@ def rank_analysis(
 # --- cells: rank-sum tests and marks -------------------------------------------------------------
 
 
-def vargha_delaney_a(
-    reference: Sequence[float], other: Sequence[float], higher_is_better: bool
-) -> float:
+def vargha_delaney_a(reference: ArrayLike, other: ArrayLike, higher_is_better: bool) -> float:
     """The probability that a ``reference`` value is better than an ``other`` one (ties half)."""
-    reference = np.asarray(reference, dtype=float)[:, None]
-    other = np.asarray(other, dtype=float)[None, :]
-    better = reference > other if higher_is_better else reference < other
-    return float(np.mean(better + 0.5 * (reference == other)))
+    x = np.asarray(reference, dtype=float)[:, None]
+    y = np.asarray(other, dtype=float)[None, :]
+    better = x > y if higher_is_better else x < y
+    return float(np.mean(better + 0.5 * (x == y)))
 
 
 def rank_sum(
-    reference: Sequence[float],
-    other: Sequence[float],
+    reference: ArrayLike,
+    other: ArrayLike,
     higher_is_better: bool,
     alpha: float = ALPHA,
 ) -> dict | None:
     """The two-sided rank-sum (Mann-Whitney U) test of ``reference`` against ``other``:
     ``outcome`` (``"better"``/``"worse"``/``"tie"``, is ``reference`` significantly better?),
     ``p_value`` and ``a12``; None when either sample has fewer than 2 values."""
-    reference = np.asarray(reference, dtype=float)
-    other = np.asarray(other, dtype=float)
-    if len(reference) < 2 or len(other) < 2:
+    x = np.asarray(reference, dtype=float)
+    y = np.asarray(other, dtype=float)
+    if len(x) < 2 or len(y) < 2:
         return None
-    result = stats.mannwhitneyu(reference, other, alternative="two-sided", method="auto")
-    a12 = vargha_delaney_a(reference, other, higher_is_better)
+    result = stats.mannwhitneyu(x, y, alternative="two-sided", method="auto")
+    a12 = vargha_delaney_a(x, y, higher_is_better)
     p_value = float(result.pvalue) if np.isfinite(result.pvalue) else None
     outcome = "tie"
     if p_value is not None and p_value < alpha:
@@ -196,8 +195,8 @@ def rank_sum(
 
 
 def rank_sum_test(
-    reference: Sequence[float],
-    other: Sequence[float],
+    reference: ArrayLike,
+    other: ArrayLike,
     higher_is_better: bool,
     alpha: float = ALPHA,
 ) -> str | None:
@@ -210,21 +209,21 @@ def rank_sum_test(
 
 
 def signed_rank(
-    reference: Sequence[float],
-    other: Sequence[float],
+    reference: ArrayLike,
+    other: ArrayLike,
     higher_is_better: bool,
     alpha: float = ALPHA,
 ) -> dict | None:
     """The two-sided Wilcoxon signed-rank test of ``reference`` against ``other``, paired
     element by element (trial by trial): ``outcome``, ``p_value`` and ``paired_effect`` (the
     share of pairs in which ``reference`` is better, ties half); None below 2 pairs."""
-    reference = np.asarray(reference, dtype=float)
-    other = np.asarray(other, dtype=float)
-    if reference.shape != other.shape:
+    x = np.asarray(reference, dtype=float)
+    y = np.asarray(other, dtype=float)
+    if x.shape != y.shape:
         raise ValueError("a paired test needs as many values on each side")
-    if len(reference) < 2:
+    if len(x) < 2:
         return None
-    d = reference - other if higher_is_better else other - reference
+    d = x - y if higher_is_better else y - x
     paired_effect = float(np.mean((d > 0) + 0.5 * (d == 0)))
     nonzero = d[d != 0]
     if not len(nonzero):

@@ -460,7 +460,7 @@ class _Recorder:
             self.progress({**row, "budget_steps": self.budget_steps})
 
 
-def _recording_pgmorl():
+def _recording_pgmorl() -> type:
     """morl-baselines' PGMORL, reporting its rounds and iterations to a recorder."""
     from morl_baselines.multi_policy.pgmorl.pgmorl import PGMORL
 

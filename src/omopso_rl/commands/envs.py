@@ -36,6 +36,7 @@ def run(args: argparse.Namespace) -> int:
     for env_id in environment_ids():
         missing, extra = missing_packages(env_id)
         if missing:
+            assert extra is not None  # a missing module is one of OPTIONAL_PACKAGES, with its extra
             print(f"{env_id} (not installed: {install_hint(extra)})")
         else:
             print(f"{env_id} *" if env_id in PAPER_ENVIRONMENTS else env_id)

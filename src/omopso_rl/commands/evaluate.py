@@ -69,20 +69,20 @@ def run(args: argparse.Namespace) -> int:
         raise UserError(f"--seed must lie in [0, 2**63), got {args.seed}")
     out = check_output(args.out, EVALUATION_CSV, args.force) if args.out is not None else None
     record = load_run(args.run_dir)
-    require_policies(record, "evaluate")
+    policy = require_policies(record, "evaluate")
     check_env_id(record.env_id)
     observation_space, action_space, _ = describe(record.env_id)
     expected = PolicySpec.from_spaces(
-        observation_space, action_space, record.policy.hidden, record.policy.activation
+        observation_space, action_space, policy.hidden, policy.activation
     )
     if (expected.obs_dim, expected.action_dim, expected.action_type) != (
-        record.policy.obs_dim,
-        record.policy.action_dim,
-        record.policy.action_type,
+        policy.obs_dim,
+        policy.action_dim,
+        policy.action_type,
     ):
         raise UserError(
-            f"{args.run_dir}: the policies take {record.policy.obs_dim} observations and give "
-            f"{record.policy.action_dim} {record.policy.action_type} actions; {record.env_id} "
+            f"{args.run_dir}: the policies take {policy.obs_dim} observations and give "
+            f"{policy.action_dim} {policy.action_type} actions; {record.env_id} "
             f"has {expected.obs_dim} and {expected.action_dim} {expected.action_type}"
         )
     workers, note = cap_workers(args.workers, "--workers")
@@ -92,8 +92,8 @@ def run(args: argparse.Namespace) -> int:
             pop_size=max(2, len(record.weights)),
             generations=0,
             episodes=args.episodes,
-            hidden=record.policy.hidden,
-            activation=record.policy.activation,
+            hidden=policy.hidden,
+            activation=policy.activation,
         )
     )
     if note:

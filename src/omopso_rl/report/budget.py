@@ -88,8 +88,10 @@ def budget_fractions(
                 sample = []
                 for run in members:
                     generation = generation_at(run, fraction * budget)
+                    if generation is None:
+                        continue
                     v = value.get((env, algorithm, run.trial, generation, indicator), np.nan)
-                    if generation is not None and np.isfinite(v):
+                    if np.isfinite(v):
                         sample.append(v)
                 row[f"{indicator}_mean"] = float(np.mean(sample)) if sample else None
                 row[f"{indicator}_std"] = float(np.std(sample, ddof=1)) if len(sample) > 1 else None
@@ -102,8 +104,8 @@ def run_costs(runs: Iterable[RunResult]) -> list[dict]:
     """Per environment and algorithm: mean wall time and steps per run, and steps per second."""
     groups: dict[tuple[str, str], list[tuple[float, float]]] = {}
     for run in runs:
-        wall, steps = _last_finite(run.wall_time), _last_finite(run.steps)
-        groups.setdefault((run.env, run.algorithm), []).append((wall, steps))
+        wall, run_steps = _last_finite(run.wall_time), _last_finite(run.steps)
+        groups.setdefault((run.env, run.algorithm), []).append((wall, run_steps))
     table = []
     for (env, algorithm), pairs in groups.items():
         walls = np.array([w for w, _ in pairs])

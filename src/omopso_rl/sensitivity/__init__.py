@@ -108,6 +108,7 @@ def run_sensitivity(
         return make_executor(sensitivity.executor, workers, sensitivity.address)
 
     def annotate(job: Job, record) -> None:
+        assert sensitivity.design is not None  # the jobs exist: the design is drawn
         row = sensitivity.design[job.point]
         record.config["sensitivity"] = {
             "name": sensitivity.name,

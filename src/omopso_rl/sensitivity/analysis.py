@@ -29,7 +29,7 @@ import numpy as np
 
 from ..errors import UserError
 from ..indicators import bounded_hypervolume, igd_plus, non_dominated, reference_front
-from ..runfolder import load_run
+from ..runfolder import RunRecord, load_run
 from ..seeding import derive_seed
 from ..testproblems import maximised
 from .settings import Job, Sensitivity
@@ -124,6 +124,7 @@ class Responses:
 
     def values(self, sensitivity: Sensitivity, algorithm: str, problem: str, response: str):
         """(points, replicates): the response of every run; NaN where a run is missing."""
+        assert sensitivity.design is not None  # a loaded analysis has its design drawn
         values = np.full((len(sensitivity.design), sensitivity.replicates), np.nan)
         for row in self.rows:
             if row["algorithm"] == algorithm and row["problem"] == problem:
@@ -162,7 +163,7 @@ def compute_responses(sensitivity: Sensitivity, out: Path) -> Responses:
     from ..report.numbers import environment_bounds
 
     out = Path(out)
-    records: dict[Job, object] = {}
+    records: dict[Job, RunRecord] = {}
     missing: list[Job] = []
     for job in sensitivity.jobs():
         folder = job.folder(out)
@@ -298,6 +299,7 @@ def main_effects(sensitivity: Sensitivity, responses: Responses) -> list[dict]:
     """
     rows = []
     design = sensitivity.design
+    assert design is not None  # a loaded analysis has its design drawn
     for algorithm in sensitivity.algorithms:
         for problem in sensitivity.problems:
             for response in RESPONSES:

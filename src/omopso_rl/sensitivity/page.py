@@ -146,6 +146,7 @@ def write_outputs(sensitivity: Sensitivity, out: Path, source: str | None = None
     method = sensitivity.method
     columns = list(index_columns(method))
     names = sensitivity.names
+    assert sensitivity.design is not None  # a loaded analysis has its design drawn
     design_rows = [
         {
             "point": point,

@@ -224,6 +224,7 @@ class Sensitivity:
     def spec(self, job: Job) -> RunSpec:
         """The run of ``job`` (evaluation on one worker: the jobs run in parallel)."""
         settings = dict(self.runs[job.problem])
+        assert self.design is not None  # a job comes from jobs(), of a drawn design
         pop_size, options = self.options_at(job.algorithm, self.design[job.point])
         settings["pop_size"] = pop_size
         evaluations = settings.pop("evaluations")
@@ -604,6 +605,7 @@ def _check_ends(sensitivity: Sensitivity, source: str, n_obj: dict[str, int]) ->
 def _check_design(sensitivity: Sensitivity, source: str, n_obj: dict[str, int]) -> None:
     """Build each algorithm at every point of the design, for every number of objectives."""
     budget = _smallest_budget(sensitivity)
+    assert sensitivity.design is not None  # drawn before it is checked
     for algorithm in sensitivity.algorithms:
         for point, row in enumerate(sensitivity.design):
             pop_size, options = sensitivity.options_at(algorithm, row)
