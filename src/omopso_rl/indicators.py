@@ -173,7 +173,7 @@ def diverged_rows(points: np.ndarray, episodes: int) -> np.ndarray:
     below on every objective; half of that is far below any return a MuJoCo task gives.
     """
     points = np.asarray(points, dtype=float).reshape(-1, np.shape(points)[-1])
-    return (points <= DIVERGED_RETURN / (2.0 * max(int(episodes), 1))).any(axis=1)
+    return np.asarray((points <= DIVERGED_RETURN / (2.0 * max(int(episodes), 1))).any(axis=1))
 
 
 def hv_bounds(fronts: Iterable[np.ndarray]) -> HVBounds:

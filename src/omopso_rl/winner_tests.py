@@ -57,9 +57,12 @@ def winner_tests(
     best = max(finite.values()) if higher_is_better else min(finite.values())
     winner = next(a for a, m in finite.items() if m == best)
     others = [a for a in finite if a != winner]
-    raw = {a: rank_sum(samples[winner], samples[a], higher_is_better, alpha) for a in others}
-    if any(t is None or t["p_value"] is None for t in raw.values()):
-        return None
+    raw: dict[str, dict] = {}
+    for a in others:
+        test = rank_sum(samples[winner], samples[a], higher_is_better, alpha)
+        if test is None or test["p_value"] is None:
+            return None
+        raw[a] = test
     adjusted = holm([raw[a]["p_value"] for a in others])
     tests = {}
     for a, p_holm in zip(others, adjusted, strict=True):
@@ -92,7 +95,7 @@ def power_notes(summary: dict, labels: Mapping[str, str]) -> list[str]:
     its name in the text)."""
     alpha = summary["alpha"]
     notes = []
-    counts = set()
+    counts: set[int] = set()
     for indicator in summary["indicators"]:
         for cells in summary[indicator]["cells"].values():
             counts.update(c["n"] for c in cells.values() if c)

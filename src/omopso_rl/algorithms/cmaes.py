@@ -164,6 +164,7 @@ class WeightedSumCMAES(AskTellCMA):
         scaled = (F - np.where(np.isfinite(self.low), self.low, 0.0)) / span
         scaled = np.where(np.isfinite(scaled), scaled, np.finfo(float).max / 4)
         start = 0
+        assert self.weights is not None  # set by _setup
         for es, asked, w in zip(self.instances, self._asked, self.weights, strict=True):
             values = scaled[start : start + len(asked)] @ w
             es.tell(list(asked), values.tolist())

@@ -17,7 +17,7 @@ Options are pymoo's scalars of each algorithm; ``None`` keeps pymoo's default.
 
 from __future__ import annotations
 
-from typing import Annotated
+from typing import Annotated, Any
 
 from pymoo.algorithms.moo.cmopso import CMOPSO
 from pymoo.algorithms.moo.mopso_cd import MOPSO_CD
@@ -66,6 +66,9 @@ class BudgetedMOPSOCD(MOPSO_CD):
     A generation termination ``n_gen = G`` (the runner's) becomes a budget of ``G * pop_size``
     evaluations counted by the problem; the initial swarm is evaluated once.
     """
+
+    termination: Termination  # pymoo's attributes, declared for the type checker
+    evaluator: Any
 
     def setup(self, problem, **kwargs) -> Algorithm:
         super().setup(problem, **kwargs)

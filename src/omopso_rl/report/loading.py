@@ -135,7 +135,8 @@ def load_results(results_dir: str | Path, warn: Warn = warn_stderr) -> tuple[lis
             skip(path, str(error))
     check_one_study(results_dir, records)
     for record in records:
-        path = record.path
+        assert record.path is not None  # a loaded run knows its folder
+        path = Path(record.path)
         run = _run_result(record)
         key = (run.env, run.algorithm, run.trial)
         if key in seen:
@@ -165,6 +166,8 @@ def check_one_study(results_dir: Path, records: list) -> None:
             identity = stored_identity(marker.parent, marker.name)
         except UserError:
             continue  # not a study's identity file
+        if identity is None:
+            continue
         identities.append((marker, identity))
     for marker, identity in identities[1:]:
         first_marker, first = identities[0]
@@ -193,7 +196,7 @@ def require_held_out(runs: list[RunResult], results_dir: str | Path) -> int | No
 
     missing = [r for r in runs if r.held_out is None]
     drawn = [r for r in runs if not r.deterministic and r.held_out is not None]
-    counts = sorted({r.held_out_episodes for r in drawn})
+    counts = sorted({r.held_out_episodes for r in drawn if r.held_out_episodes is not None})
     if not missing and not counts:
         return None
     episodes = counts[-1] if counts else 10

@@ -121,7 +121,10 @@ def final_observations(rows: list[tuple]) -> list[Observation]:
         key = (env, algorithm, trial, indicator)
         if key not in last or generation > last[key][0]:
             last[key] = (generation, value)
-    return [Observation(*key, value) for key, (_, value) in last.items()]
+    return [
+        Observation(env, algorithm, trial, indicator, value)
+        for (env, algorithm, trial, indicator), (_, value) in last.items()
+    ]
 
 
 CURVE_KEYS = ("generation", "x", "mean", "std", "median", "q1", "q3", "n")

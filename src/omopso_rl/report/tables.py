@@ -80,8 +80,8 @@ def test_caption(summary: dict) -> str | None:
     if not summary.get("paired"):
         return None
     return (
-        f"Arrows: {test_name(summary)}, α = {summary['alpha']}. Paired effect: the share of "
-        "trials in which the reference is better (ties half)."
+        f"Arrows: {test_name(summary)}, α = {summary['alpha']}. Paired effect (table.csv's "
+        "paired_effect_row): the share of trials in which the row beats the reference (ties half)."
     )
 
 
@@ -104,8 +104,9 @@ def table_markdown(summary: dict) -> str:
     labels = [INDICATOR_LABELS[i] for i in summary["indicators"]]
     caption = returns_caption(summary)
     lines = [caption, ""] if caption else []
-    if test_caption(summary):
-        lines += [test_caption(summary), ""]
+    tested = test_caption(summary)
+    if tested:
+        lines += [tested, ""]
     lines += [
         "| Environment | Algorithm | " + " | ".join(labels) + " |",
         "| --- | --- | " + " | ".join("---" for _ in labels) + " |",
@@ -168,7 +169,7 @@ def table_latex(summary: dict) -> str:
                 text = f"\\textbf{{{text}}}"
             elif cell["mark"] == "second":
                 text = f"\\textit{{{text}}}"
-            arrow = LATEX_ARROWS.get(cell.get("row_vs_reference"), "")
+            arrow = LATEX_ARROWS.get(cell.get("row_vs_reference") or "", "")
             if legend.beats_all(summary, env, indicator, algorithm):
                 arrow = f"{arrow} {legend.LATEX_WINNER_MARK}".strip()
             entries.append(f"{text} {arrow}".strip())
