@@ -60,9 +60,19 @@ REPORT_ENTRIES = frozenset(
 )
 
 
-def _run_folder(path: Path) -> bool:
-    from .runfolder import OPTIONAL_FILES, RUN_FILES
+# What a run folder holds (docs/run-folder.md): always, and maybe (``--force`` recognises a
+# run folder by them).
+RUN_FILES = (
+    "config.json",
+    "front.csv",
+    "policies.npz",
+    "history.csv",
+    "history_fronts.csv",
+)
+OPTIONAL_FILES = ("front.png", "held_out.csv")
 
+
+def _run_folder(path: Path) -> bool:
     names = {p.name for p in path.iterdir()}
     return "config.json" in names and names <= set(RUN_FILES) | set(OPTIONAL_FILES)
 

@@ -18,17 +18,14 @@ from typing import TypeGuard
 import numpy as np
 
 from .errors import UserError
-from .outputs import PARTIAL_MARK, move_into_place
+from .outputs import (  # what a run folder holds is declared with the other folders' kinds
+    PARTIAL_MARK,
+    RUN_FILES,
+    move_into_place,
+)
 from .policies import OPTIONAL_FIELDS, PolicySpec
 from .testproblems import DECISION_VECTOR
 
-RUN_FILES = (
-    "config.json",
-    "front.csv",
-    "policies.npz",
-    "history.csv",
-    "history_fronts.csv",
-)
 HISTORY_COLUMNS = (
     "generation",
     "evaluations",
@@ -38,8 +35,6 @@ HISTORY_COLUMNS = (
     "wall_time_s",
     "front_size",
 )
-# Files a run folder may hold besides RUN_FILES (``--force`` recognises a run folder by them).
-OPTIONAL_FILES = ("front.png", "held_out.csv")
 HELD_OUT_FILE = "held_out.csv"  # present when config.json has a "held_out" entry
 
 

@@ -21,6 +21,8 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 from scipy import stats
 
+from .pairwise import rank_sum
+
 
 def holm(p_values: Sequence[float]) -> list[float]:
     """Holm's step-down adjusted p-values (same order as given, each at most 1)."""
@@ -49,7 +51,6 @@ def winner_tests(
     Holm's correction, else "tie"); None with fewer than two algorithms or where a test cannot
     be made (a side with fewer than two trials).
     """
-    from .statistics import rank_sum
 
     finite = {a: m for a, m in means.items() if np.isfinite(m)}
     if len(finite) < 2:
