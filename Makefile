@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 MORL_STAMP := $(VENV)/.installed-morl
 
-.PHONY: demo test install install-morl lint clean
+.PHONY: demo test test-fast install install-morl lint clean
 
 $(STAMP): pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(VENV)
@@ -36,9 +36,18 @@ demo: $(STAMP)
 test: $(MORL_STAMP)
 	$(BIN)/python -m pytest -q
 
+## The fast tier: no whole study, run, kill/resume, Ray, rendering or PGMORL (markers `slow`,
+## `morl`); without the PGMORL extra.
+test-fast: $(STAMP)
+	$(BIN)/python -m pytest -q -m "not slow and not morl"
+
+## Lint, format, types (mypy on src/, pyproject.toml's [tool.mypy]) and the import contract
+## (import-linter, pyproject.toml's [tool.importlinter]); CI runs it before the tests.
 lint: $(STAMP)
 	$(BIN)/ruff check src tests benchmarks
 	$(BIN)/ruff format --check src tests benchmarks
+	$(BIN)/mypy src/omopso_rl
+	$(BIN)/lint-imports
 
 clean:
 	rm -rf $(VENV) results
