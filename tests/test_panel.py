@@ -231,7 +231,7 @@ def test_no_files_are_left_by_cma_or_comocma(tmp_path, monkeypatch):
 # floor lies above that and well below what the algorithm reaches with seeds 0 and 1 (comments).
 FLOORS = [
     ("mopso-cd", "zdt1", 99, 0.5),  # 0.86, 0.84
-    ("cmopso", "zdt1", 99, 0.08),  # 0.19
+    ("cmopso", "zdt1", 99, 0.04),  # 0.083, 0.151
     ("spea2", "dtlz2", 49, 0.33),  # 0.43, 0.44
     ("agemoea2", "dtlz2", 49, 0.45),  # 0.59, 0.58
     ("como-cmaes", "zdt1", 99, 0.1),  # 0.28, 0.25
@@ -278,3 +278,14 @@ def test_a_sensitivity_analysis_takes_the_panels_options(tmp_path):
     path.write_text(bad)
     with pytest.raises(UserError, match="archive_size"):
         load(path)
+
+
+def test_cmopso_draws_its_elite_tournaments_from_the_run_seed():
+    # pymoo's CMOPSO truncates its elite archive by tournaments drawn from a fresh, unseeded
+    # generator: the same seed gave another front every time (HV 0.15, 0.007, 0.13 here).
+    fronts = []
+    for _ in range(2):
+        algorithm = make_algorithm("cmopso", 20, 2)
+        _step(algorithm, TestProblem("zdt1"), ("n_gen", 60), seed=0)
+        fronts.append(algorithm.opt.get("F"))
+    np.testing.assert_array_equal(fronts[0], fronts[1])

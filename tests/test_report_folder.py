@@ -251,8 +251,8 @@ def test_the_report_is_the_same_bytes_whatever_its_folder_was(studies, reports, 
     assert files(out).keys() == files(reports[0]).keys()
     for name, data in files(out).items():
         assert b".partial-" not in data, name
-        if name.endswith((".csv", ".md", ".tex", ".json")):
-            assert data == files(reports[0])[name], name
+        if name.endswith((".csv", ".md", ".tex", ".json")) and name != "provenance.json":
+            assert data == files(reports[0])[name], name  # provenance.json: when and how
 
 
 def test_videos_without_imageio_ffmpeg_are_refused_before_any_work(

@@ -19,11 +19,12 @@ from __future__ import annotations
 
 from typing import Annotated, Any
 
-from pymoo.algorithms.moo.cmopso import CMOPSO
+from pymoo.algorithms.moo.cmopso import CMOPSO, CrowdingDistanceTournamentSurvival
 from pymoo.algorithms.moo.mopso_cd import MOPSO_CD
 from pymoo.core.algorithm import Algorithm
 from pymoo.core.termination import Termination
 from pymoo.termination.max_gen import MaximumGenerationTermination
+from pymoo.util.archive import MultiObjectiveArchive, SurvivalTruncation
 
 from .baselines import _given
 from .options import Range
@@ -109,6 +110,36 @@ def make_mopso_cd(
     return BudgetedMOPSOCD(pop_size=pop_size, **options)
 
 
+class _SeededTruncation(SurvivalTruncation):
+    """A survival truncation that draws from the algorithm's generator."""
+
+    def __init__(self, survival, problem, random_state) -> None:
+        super().__init__(survival, problem=problem)
+        self.random_state = random_state
+
+    def __call__(self, sols, k):
+        return self.survival.do(self.problem, sols, n_survive=k, random_state=self.random_state)
+
+
+class SeededCMOPSO(CMOPSO):
+    """pymoo's CMOPSO with its elite archive's tournaments drawn from the run's generator.
+
+    pymoo's own truncation calls the tournament survival without a generator, so that it draws
+    from a fresh, unseeded one: the same seed gave a different front every time. This builds
+    the same archive (same survival, sizes and duplicate handling) seeded by the run.
+    """
+
+    def _setup(self, problem, **kwargs) -> None:
+        super()._setup(problem, **kwargs)
+        self.elites = MultiObjectiveArchive(
+            truncation=_SeededTruncation(
+                CrowdingDistanceTournamentSurvival(), problem, self.random_state
+            ),
+            max_size=self.pop_size,
+            truncate_size=self.elite_size,
+        )
+
+
 def make_cmopso(
     pop_size: int,
     n_obj: int,
@@ -121,4 +152,4 @@ def make_cmopso(
     options = _given(
         max_velocity_rate=max_velocity_rate, elite_size=elite_size, mutation_rate=mutation_rate
     )
-    return CMOPSO(pop_size=pop_size, **options)
+    return SeededCMOPSO(pop_size=pop_size, **options)

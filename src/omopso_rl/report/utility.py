@@ -124,7 +124,7 @@ def utility_html(summary: dict) -> str:
             "<h2>Table 2. Expected utility and cardinality</h2>",
             f"<p class='note'>{html.escape(caption(utility))} Statistics as in Table 1 and "
             "Figure 3 (Overall pools both).</p>",
-            table_html(utility),
-            ranks_html(utility),
+            f"<div class='scroll'>{table_html(utility)}</div>",
+            f"<div class='scroll'>{ranks_html(utility)}</div>",
         ]
     )
