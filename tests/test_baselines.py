@@ -97,6 +97,7 @@ def test_population_size_is_pop_size(name, env_id, n_obj):
 @pytest.mark.parametrize(
     "env_id", ["deep-sea-treasure-v0", "mo-mountaincar-v0", "mo-reacher-v5"]
 )  # 2, 3 and 4 objectives
+@pytest.mark.slow
 def test_equal_budgets(name, env_id):
     if name == "como-cmaes" and env_id != "deep-sea-treasure-v0":
         pytest.skip("COMO-CMA-ES is bi-objective (refused on more objectives: test_panel.py)")
@@ -122,6 +123,7 @@ def test_equal_budgets(name, env_id):
     assert np.all(np.diff(history["steps"]) > 0)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", BASELINES)
 def test_same_seed_same_front_other_seed_other_front(name):
     def front(seed):

@@ -81,6 +81,7 @@ def test_costs_are_mean_wall_time_and_pooled_steps_per_second():
     assert run_costs([run("C", 0, [1, 2])])[0]["steps_per_s"] is None  # no wall time recorded
 
 
+@pytest.mark.slow
 def test_the_report_writes_both_tables(tmp_path):
     from test_report import write_synthetic_run
 

@@ -30,6 +30,7 @@ TINY = ["--pop-size", 6, "--generations", 2, "--episodes", 2, "--max-episode-ste
     "env_id, n_objectives",
     [("mo-swimmer-v5", 2), ("mo-hopper-v5", 3), ("mo-reacher-v5", 4)],
 )
+@pytest.mark.slow
 def test_run_writes_every_file_and_evaluate_reloads_it(tmp_path, env_id, n_objectives):
     out = tmp_path / "run"
     omopso_rl("run", "--env", env_id, "--seed", 3, "--out", out, *TINY)
@@ -52,6 +53,7 @@ def test_run_writes_every_file_and_evaluate_reloads_it(tmp_path, env_id, n_objec
     assert "policy" in result.stdout
 
 
+@pytest.mark.slow
 def test_same_seed_same_front_different_seed_different_front(tmp_path):
     fronts = []
     for name, seed in (("a", 1), ("b", 1), ("c", 2)):
@@ -61,6 +63,7 @@ def test_same_seed_same_front_different_seed_different_front(tmp_path):
     assert fronts[0] != fronts[2]
 
 
+@pytest.mark.slow
 def test_existing_run_folder_is_never_overwritten_silently(tmp_path):
     out = tmp_path / "run"
     omopso_rl("run", "--env", "mo-swimmer-v5", "--out", out, *TINY)
@@ -87,6 +90,7 @@ def test_existing_run_folder_is_never_overwritten_silently(tmp_path):
         (["evaluate", "{tmp}"], "not a complete run folder"),
     ],
 )
+@pytest.mark.slow
 def test_bad_input_gives_one_line_and_non_zero_exit(tmp_path, args, message):
     result = omopso_rl(*[a.format(tmp=tmp_path) for a in args], check=False)
     assert result.returncode == 2

@@ -45,6 +45,7 @@ def assert_same(reference, fast):
     assert (fast.steps, fast.diverged) == (reference.steps, reference.diverged)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("workers", [1, 2])
 @pytest.mark.parametrize("env_id", PAPER_ENVIRONMENTS)
 def test_same_returns_as_the_reference_on_the_paper_environments(env_id, workers):
@@ -105,6 +106,7 @@ def _imported_policy(env_id, n, seed=0):
         ("mo-mountaincarcontinuous-v0", 40),  # real environment objects
     ],
 )
+@pytest.mark.slow
 def test_clip_head_and_observation_normalisation_are_honoured(env_id, cap):
     spec, weights = _imported_policy(env_id, 5)
     reference, fast = both_engines(

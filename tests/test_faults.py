@@ -112,6 +112,7 @@ def swimmer_run(tmp_path_factory) -> Path:
 # (4) MUJOCO_GL matters only where drawing starts
 
 
+@pytest.mark.slow
 def test_a_mujoco_gl_that_mujoco_refuses_stops_only_render(swimmer_run, tmp_path):
     env = dict(os.environ, MUJOCO_GL="bogus")
     result = command("--help", env=env)
@@ -173,6 +174,7 @@ def test_unbounded_action_bounds_are_stored_and_read_back(tmp_path, capsys):
     assert code == 0, err
 
 
+@pytest.mark.slow
 def test_a_study_of_an_unbounded_environment_finishes(tmp_path, capsys):
     study = write(tmp_path, TINY_STUDY.replace("mo-swimmer-v5", "water-reservoir-v0"), "w.toml")
     code, out, err = cli(capsys, "study", study, "--out", tmp_path / "s", "--quiet")
@@ -267,6 +269,7 @@ def test_a_design_too_large_is_refused_before_it_is_drawn(tmp_path, capsys, chan
     assert not (tmp_path / "o").exists()
 
 
+@pytest.mark.slow
 def test_design_points_are_known_before_drawing(tmp_path):
     from omopso_rl.sensitivity.analysis import design_points
 
@@ -312,6 +315,7 @@ def test_an_empty_policy_index_is_refused():
 # The smaller points
 
 
+@pytest.mark.slow
 def test_sigterm_stops_a_run_as_ctrl_c_does(tmp_path):
     out = tmp_path / "run"
     process = subprocess.Popen(
@@ -350,6 +354,7 @@ def test_runs_of_test_problems_are_refused_by_evaluate_and_render(tmp_path, caps
     assert not (tmp_path / "v").exists()
 
 
+@pytest.mark.slow
 def test_held_out_over_other_episodes_is_the_studys_identity_after(tmp_path, capsys):
     source = write(tmp_path, TINY_STUDY.replace("trials = 2", "trials = 1"), "t.toml")
     out = tmp_path / "out"

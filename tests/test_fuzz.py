@@ -242,6 +242,7 @@ def invocation(command, action, value, paths, tmp) -> list[str]:
     return [command, *positionals, *options, *extra, f"{flag}={value}"]
 
 
+@pytest.mark.slow
 def test_every_option_of_every_command_refuses_bad_values(paths, tmp_path, capsys):
     checked = 0
     failures = []
@@ -333,6 +334,7 @@ def mutate(text: str, rng: random.Random) -> bytes:
     return data
 
 
+@pytest.mark.slow
 def test_mutated_study_files_load_or_fail_in_one_line(tmp_path, capsys):
     rng = random.Random(2024)
     valid = errors = 0
@@ -360,6 +362,7 @@ def test_mutated_study_files_load_or_fail_in_one_line(tmp_path, capsys):
     assert valid > 10 and errors > 100  # both outcomes were exercised
 
 
+@pytest.mark.slow
 def test_mutated_sensitivity_files_load_or_fail_in_one_line(tmp_path, capsys):
     from omopso_rl.sensitivity import load
 
@@ -431,6 +434,7 @@ def mutate_run_folder(folder: Path, rng: random.Random) -> None:
             return
 
 
+@pytest.mark.slow
 def test_mutated_run_folders_render_or_fail_in_one_line(paths, tmp_path, capsys):
     import shutil
 
@@ -573,6 +577,7 @@ def _command(argv: list[str], capsys) -> tuple[object, str]:
     return code, capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_damaged_run_folders_load_or_fail_in_one_line(paths, tmp_path, capsys):
     """``evaluate`` and ``held-out`` on a damaged copy of a real run folder: the run is read, or
     one error line naming the folder, never a traceback."""
@@ -652,6 +657,7 @@ def damage_study(root: Path, rng: random.Random) -> str:
     return "; ".join(descriptions)
 
 
+@pytest.mark.slow
 def test_damaged_study_folders_report_or_fail_in_one_line(small_study, tmp_path, capsys):
     """``report`` of a damaged study: a report (damaged runs skipped, each with one warning)
     or one error line, never a traceback, and never a half-written report folder."""

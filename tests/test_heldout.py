@@ -236,6 +236,7 @@ held_out_episodes = {episodes}
 """
 
 
+@pytest.mark.slow
 def test_held_out_command_on_a_study_folder(tmp_path, capsys):
     for name, episodes in (("with", 2), ("without", 0)):
         source = tmp_path / f"{name}.toml"
@@ -268,6 +269,7 @@ def test_held_out_command_on_a_study_folder(tmp_path, capsys):
     assert "no such directory" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_study_setting_is_checked_and_an_old_folder_resumes_without_held_out(tmp_path):
     source = tmp_path / "s.toml"
     source.write_text(textwrap.dedent(TINY_STUDY.format(episodes=-1)))

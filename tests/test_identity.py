@@ -18,6 +18,8 @@ import pytest
 
 from omopso_rl.cli import main
 
+pytestmark = pytest.mark.slow  # runs a small study of every algorithm
+
 STUDY = """
 [study]
 name = "identity"
@@ -36,7 +38,10 @@ held_out_episodes = 2
 RUN_FILES = ("front.csv", "held_out.csv", "history.csv", "history_fronts.csv")
 REPORT_FILES = ("table.csv", "table.md", "final_indicators.csv", "indicators.csv", "ranks.md")
 
-# sha256 of each file (first 16 hex digits), recorded before the redesign.
+# sha256 of each file (first 16 hex digits), recorded before the redesign. The report's five
+# were recorded again when the report changed its format on purpose (arrows that speak for the
+# row, legends, EUM and cardinality rows); its HV, IGD+ and GD+ rows were checked to be the
+# same bytes as the old report's on the same runs. The run files' hashes never changed.
 PINNED: dict[str, str] = {
     "mo-hopper-v5/moead/trial_00/front.csv": "0edb6cf392f8febb",
     "mo-hopper-v5/moead/trial_00/held_out.csv": "38e8864cd0d1aa65",
@@ -86,11 +91,11 @@ PINNED: dict[str, str] = {
     "mo-swimmer-v5/smsemoa/trial_00/held_out.csv": "b6657670d5fd1566",
     "mo-swimmer-v5/smsemoa/trial_00/history.csv": "918f17a4ec1787fb",
     "mo-swimmer-v5/smsemoa/trial_00/history_fronts.csv": "da7cc4190c2150f4",
-    "report/final_indicators.csv": "59da91dadf0ab807",
-    "report/indicators.csv": "2cb3ba9d507ecd80",
-    "report/ranks.md": "13d2595efd76a064",
-    "report/table.csv": "f6e1aba721b8f24f",
-    "report/table.md": "ac23142fb3316d08",
+    "report/final_indicators.csv": "283c35530e7a447a",
+    "report/indicators.csv": "f7526a3fc5a473d1",
+    "report/ranks.md": "50cf4bf06faa4084",
+    "report/table.csv": "cdd400e621a497de",
+    "report/table.md": "07adf06c8422bb03",
 }
 
 

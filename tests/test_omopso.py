@@ -55,6 +55,7 @@ def _run(name, seed=0, pop_size=50, n_gen=100, **options):
     return minimize(problem, OMOPSO(pop_size=pop_size, **options), ("n_gen", n_gen), seed=seed)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("variant, name", sorted(FLOORS))
 def test_quality_floor(variant, name):
     igd_plus, share = _quality(name, _run(name, variant=variant))
@@ -63,6 +64,7 @@ def test_quality_floor(variant, name):
     assert share >= least_share
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("variant, name", [("paper", "zdt1"), ("classic", "dtlz2")])
 def test_without_social_term_falls_below_the_floor(variant, name):
     igd_plus, share = _quality(name, _run(name, variant=variant, c2=0.0))

@@ -325,6 +325,7 @@ def _hv_share(name: str, F: np.ndarray, **kwargs) -> float:
     return hv / moocore.hypervolume(front, ref=reference)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name, floor", [("zdt4", 0.9), ("zdt1", 0.95)])
 def test_plus_quality_floor(name, floor):
     # 10,000 evaluations; both paper and classic OMOPSO score 0 on ZDT4 at 2.5 times this.
@@ -332,6 +333,7 @@ def test_plus_quality_floor(name, floor):
     assert _hv_share(name, res.F) >= floor
 
 
+@pytest.mark.slow
 def test_paper_variant_scores_zero_on_zdt4_where_plus_does_not():
     paper = minimize(get_problem("zdt4"), OMOPSO(pop_size=100), ("n_gen", 100), seed=1)
     assert _hv_share("zdt4", paper.F) < 0.5

@@ -34,6 +34,8 @@ from omopso_rl.statistics import rank_sum, signed_rank
 from omopso_rl.study import load_study, run_study
 from omopso_rl.testproblems import TestProblem
 
+pytestmark = pytest.mark.slow  # runs paired studies
+
 SAMPLING_ALGORITHMS = ("omopso", "omopso-plus", "nsga2", "nsga3", "moead", "smsemoa")
 
 # A paired study small enough for the tests: 2 algorithms x 2 trials. MOEA/D makes one
@@ -233,6 +235,7 @@ def test_a_paired_mujoco_trial_shares_policies_episodes_and_held_out_episodes(mo
     assert {r.config["paired"]["avoided_calls"] for r in records.values()} == {(2 + 1) * 6}
 
 
+@pytest.mark.morl
 def test_a_paired_pgmorl_run_shares_episodes_and_held_out_episodes(monkeypatch):
     from test_pgmorl import RUN_OPTIONS
 

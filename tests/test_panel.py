@@ -69,6 +69,7 @@ def test_pymoo_mopso_cd_evaluates_its_first_swarm_twice():
     assert problem.batches == [5, 5, 5, 5]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", NEW)
 @pytest.mark.parametrize("problem_name", ["zdt1", "dtlz2"])
 def test_every_generation_evaluates_pop_size(name, problem_name):
@@ -88,6 +89,7 @@ def test_mopso_cd_stops_on_the_problems_evaluation_count():
     assert problem.n_evaluations == 17
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", NEW)
 def test_runs_count_evaluations_episodes_and_steps(name):
     record = run(
@@ -128,6 +130,7 @@ def _front(name, seed, workers):
     return record.front, record.weights
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", NEW)
 def test_same_seed_same_front_on_one_and_two_workers(name):
     front, weights = _front(name, 1, 1)
@@ -239,6 +242,7 @@ FLOORS = [
 ]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(("name", "problem_name", "generations", "floor"), FLOORS)
 def test_quality_floor_on_a_known_front(name, problem_name, generations, floor):
     problem = TestProblem(problem_name)

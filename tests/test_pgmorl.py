@@ -23,6 +23,8 @@ from omopso_rl.runfolder import load_run, write_run
 from omopso_rl.runner import RunSpec, run
 from omopso_rl.seeding import episode_reset_seed
 
+pytestmark = pytest.mark.morl  # needs the optional `morl` extra (torch, morl-baselines)
+
 torch = pytest.importorskip("torch")
 pytest.importorskip("morl_baselines")
 
@@ -267,6 +269,7 @@ def _run_command(out, seed=3):
     ]
 
 
+@pytest.mark.slow
 def test_real_pgmorl_run_is_complete_reloadable_and_repeatable(tmp_path, monkeypatch):
     """Two real PGMORL runs with the same seed, one here and one by the CLI in parallel:
     complete folders, the same front, steps within the budget and shown as progress, no

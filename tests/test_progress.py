@@ -7,6 +7,8 @@ import io
 import textwrap
 from dataclasses import dataclass
 
+import pytest
+
 from omopso_rl.executors import JobFailure, LocalExecutor
 from omopso_rl.progress import JobsProgress, RunProgress, duration
 from omopso_rl.study import load_study, run_study
@@ -137,6 +139,7 @@ class Recorder:
         pass
 
 
+@pytest.mark.slow
 def test_each_jobs_generations_reach_the_driver_from_the_worker_processes(tmp_path):
     source = tmp_path / "s.toml"
     source.write_text(

@@ -38,6 +38,8 @@ from omopso_rl.report.interactive import front_figure
 from omopso_rl.report.videos import video_roles
 from omopso_rl.runfolder import HISTORY_COLUMNS, RunRecord, write_run
 
+pytestmark = pytest.mark.slow  # draws real frames headless
+
 STEPS = 12  # episode cap of the test run
 # Rows of front.csv: policy 1 is best on "forward", 2 on "jump", 0 on "energy"; policy 3 is
 # nearest the ideal point once the front is scaled to [0, 1] per objective.

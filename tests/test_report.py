@@ -28,6 +28,8 @@ from omopso_rl.report.numbers import sample_efficiency
 from omopso_rl.report.tables import cell_text, table_decimals
 from omopso_rl.runfolder import HISTORY_COLUMNS, RunRecord, write_run
 
+pytestmark = pytest.mark.slow  # builds synthetic studies and reports them (module fixtures)
+
 ENVIRONMENTS = {"mo-swimmer-v5": 2, "mo-hopper-v5": 3}
 RADIUS = {"omopso": 1.5, "nsga2": 2.0, "moead": 1.0}
 HELD_OUT_RADIUS = {"omopso": 1.4, "nsga2": 1.2, "moead": 0.9}

@@ -27,6 +27,7 @@ pytestmark = [
 ]
 
 
+@pytest.mark.slow
 def test_the_page_reads_on_a_desktop_and_a_phone_with_and_without_webgl(tmp_path):
     # a 2-objective and a 3-objective environment (a scatter and a linked matrix of panels)
     root = tmp_path / "study"

@@ -26,6 +26,8 @@ from omopso_rl.locks import sibling_lock
 from omopso_rl.outputs import REPORT_ENTRIES, remove_leftovers
 from omopso_rl.report import build_report
 
+pytestmark = pytest.mark.slow  # builds, interrupts and replaces reports
+
 TRAINING = ["--returns", "training"]
 
 

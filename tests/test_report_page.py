@@ -23,6 +23,8 @@ from omopso_rl.report.page import _videos_html
 from omopso_rl.statistics import Observation, summarise
 from omopso_rl.winner_tests import holm, smallest_friedman_p, smallest_rank_sum_p, winner_tests
 
+pytestmark = pytest.mark.slow  # builds reports and reads their pages
+
 IDENTITY = {"name": "tiny", "seed": 11, "trials": TRIALS, "pop_size": 4, "generations": 2}
 COMMAND = ["omopso-rl", "report", "STUDY", "--reference", "moead"]
 

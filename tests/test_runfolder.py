@@ -69,6 +69,7 @@ def test_failed_write_leaves_nothing_and_keeps_the_old_folder(tmp_path):
     assert [p.name for p in tmp_path.iterdir()] == ["run"]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("damage", ["missing", "truncated_csv", "bad_json", "bad_npz", "mismatch"])
 def test_corrupt_folders_give_one_line_errors(tmp_path, damage):
     folder = write_run(tmp_path / "run", make_record())

@@ -127,6 +127,7 @@ def _runs(out: Path) -> list[Path]:
     return list((out / "runs").glob("*/*/trial_*")) if (out / "runs").is_dir() else []
 
 
+@pytest.mark.slow
 def test_a_second_study_process_is_refused_naming_the_first(tmp_path, capsys):
     source = write_study(tmp_path)
     out = tmp_path / "out"
@@ -164,6 +165,7 @@ def test_the_lock_refuses_a_second_holder_and_is_released(tmp_path):
     assert sorted(p.name for p in out.iterdir()) == ["keep"]
 
 
+@pytest.mark.slow
 def test_a_stale_lock_is_taken_over(tmp_path, capsys, reference):
     out = tmp_path / "out"
     code = (
@@ -311,6 +313,7 @@ def test_an_unwritable_output_folder_is_found_before_the_search(tmp_path, capsys
 # Results that cannot be written
 
 
+@pytest.mark.slow
 def test_a_study_that_cannot_write_a_run_stops_with_one_line_and_resumes(
     tmp_path, capsys, monkeypatch, reference
 ):
@@ -371,6 +374,7 @@ class _Recorder:
         pass
 
 
+@pytest.mark.slow
 def test_a_study_folder_removed_while_running_is_not_recreated(tmp_path):
     import shutil
 
@@ -602,6 +606,7 @@ def test_evaluate_columns_never_run_together(capsys):
 # (8) reports of mixed studies
 
 
+@pytest.mark.slow
 def test_report_refuses_runs_of_different_settings(tmp_path, capsys):
     from test_report import write_synthetic_run
 
@@ -647,6 +652,7 @@ def _started(folder: Path, value: int) -> list[Path]:
     return list(folder.glob(f"{value}.*"))
 
 
+@pytest.mark.slow
 def test_a_killed_worker_is_replaced_and_every_lost_job_run_again(tmp_path):
     import threading
 
@@ -693,6 +699,7 @@ def _kill_self(item):
     return value
 
 
+@pytest.mark.slow
 def test_a_job_that_kills_its_worker_every_time_fails_after_bounded_retries(tmp_path):
     items = [(str(tmp_path), v) for v in range(3)]
     with LocalExecutor(2, max_retries=2) as executor:
@@ -706,6 +713,7 @@ def _square(item):
     return item * item
 
 
+@pytest.mark.slow
 def test_a_pool_broken_before_its_futures_say_so_is_restarted_without_a_loss(monkeypatch):
     # A worker's death marks the pool broken a moment before its futures report it, and a
     # submit() in that moment raises BrokenProcessPool. No real kill can be timed into that
@@ -741,6 +749,7 @@ def test_a_pool_broken_before_its_futures_say_so_is_restarted_without_a_loss(mon
     assert lost == []  # the refused job never started, and the two running ones finished
 
 
+@pytest.mark.slow
 def test_a_study_survives_a_worker_killed_mid_job(tmp_path, reference):
     source = write_study(tmp_path)
     executor = LocalExecutor(2)
@@ -765,6 +774,7 @@ def test_a_study_survives_a_worker_killed_mid_job(tmp_path, reference):
     same_runs(reference, tmp_path / "out")
 
 
+@pytest.mark.slow
 def test_ray_retries_a_killed_worker_but_not_a_job_error(tmp_path):
     ray = pytest.importorskip("ray")
     import threading
@@ -943,6 +953,7 @@ def test_non_finite_values_in_a_run_folder_are_refused(tmp_path, capsys, run_fol
     assert sorted(p.name for p in folder.iterdir()) == before  # nothing written
 
 
+@pytest.mark.slow
 def test_a_non_finite_run_is_left_out_of_the_report_with_a_warning(tmp_path):
     from test_report import write_synthetic_run
 
@@ -966,6 +977,7 @@ def test_a_non_finite_run_is_left_out_of_the_report_with_a_warning(tmp_path):
         assert "nan" not in text and "inf" not in text, name
 
 
+@pytest.mark.slow
 def test_a_study_of_a_test_problem_and_an_environment_is_reported(tmp_path, capsys):
     """docs/study.md allows environments = ["zdt1", "mo-swimmer-v5"]: each environment's runs
     are checked against each other, and a test problem's final front is its held-out set."""

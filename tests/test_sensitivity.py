@@ -25,6 +25,8 @@ from omopso_rl.runner import RunSpec
 from omopso_rl.runner import run as run_spec
 from omopso_rl.sensitivity import build, load, parse, run_sensitivity
 
+pytestmark = pytest.mark.slow  # runs sensitivity analyses
+
 # Only the swarm size can matter: with no generation after the first, a run's result is its
 # initial swarm, which inertia, c1 and the mutation never touch. More particles drawn at random
 # in ZDT1's box give a better front, so Morris must rank pop_size first, the others near zero

@@ -330,6 +330,7 @@ def _trial_observations(reference: list[float], other: list[float]) -> list[Obse
     return rows[::-1]
 
 
+@pytest.mark.slow
 def test_summary_pairs_trials_for_the_signed_rank_test():
     # Trials that differ a lot from each other, the reference better by 1 in each of 12
     # (labels 0..11, so that "10" and "11" must be paired by label, not by text order): the

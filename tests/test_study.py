@@ -24,6 +24,8 @@ from omopso_rl.runfolder import load_run
 from omopso_rl.seeding import derive_seed
 from omopso_rl.study import build_study, load_study, parse_study, run_study
 
+pytestmark = pytest.mark.slow  # runs studies (kill, resume, Ray)
+
 # A study small enough for the tests: 2 algorithms x 2 trials, well under a second per job.
 TINY = """
 [study]

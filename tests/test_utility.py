@@ -59,6 +59,7 @@ def test_cardinality_counts_distinct_non_dominated_points():
     assert utility_indicators(points)["cardinality"] == 3
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("m", [2, 3, 4])
 def test_weights_are_fifty_riesz_energy_directions_with_seed_42(m):
     weights = utility_weights(m)
@@ -68,6 +69,8 @@ def test_weights_are_fifty_riesz_energy_directions_with_seed_42(m):
     np.testing.assert_array_equal(weights, get_reference_directions("energy", m, 50, seed=42))
 
 
+@pytest.mark.slow
+@pytest.mark.morl
 @needs_morl
 @pytest.mark.parametrize("m", [2, 3, 4])
 def test_eum_equals_morl_baselines(m):
@@ -100,6 +103,7 @@ def _rows(path):
         return list(csv.DictReader(handle))
 
 
+@pytest.mark.slow
 def test_report_eum_is_morl_baselines_on_every_run(study_report):
     out, report = study_report
     rows = _rows(report / "final_indicators.csv")
@@ -124,6 +128,7 @@ def test_report_eum_is_morl_baselines_on_every_run(study_report):
             assert eum[key] == pytest.approx(expected, rel=1e-9)
 
 
+@pytest.mark.slow
 def test_report_has_table_2_with_the_statistics_of_table_1(study_report):
     _, report = study_report
     summary = json.loads((report / "summary.json").read_text())
