@@ -104,3 +104,5 @@ def test_the_report_writes_both_tables(tmp_path):
     for r in full:
         assert float(r["hv_mean"]) == pytest.approx(np.mean(finals[r["algorithm"]]))
     assert (out / "run_costs.md").read_text().count("mo-swimmer-v5") == 2
+    page = (out / "index.html").read_text()
+    assert "budget_fractions.md" in page and "run_costs.md" in page

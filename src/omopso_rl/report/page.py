@@ -282,6 +282,8 @@ def write_index(
         "table.tex",
         "table.csv",
         "sample_efficiency.csv",
+        "budget_fractions.md",
+        "run_costs.md",
         "ranks.md",
         PROVENANCE_FILE,
         *([BUDGETS_FILE] if provenance and provenance.get("budgets_file") else []),
