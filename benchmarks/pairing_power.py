@@ -107,6 +107,31 @@ def power_rows(
     return rows
 
 
+def generation_ratios(
+    indicators_csv: Path, reference: str, other: str, generations: list[int]
+) -> dict[int, dict[str, float | None]]:
+    """generation -> env -> SD of the training-HV difference over the SD it would have with
+    independent trials, from a paired study's report (``indicators.csv``): 0 at generation 0,
+    where both algorithms evaluate the same policies on the same episodes."""
+    hv: dict[tuple[str, int, str], dict[str, float]] = {}
+    with open(indicators_csv, newline="") as handle:
+        for r in csv.DictReader(handle):
+            if r["indicator"] == "hv":
+                key = (r["env"], int(r["generation"]), r["algorithm"])
+                hv.setdefault(key, {})[r["trial"]] = float(r["value"])
+    out: dict[int, dict[str, float | None]] = {}
+    for g in generations:
+        out[g] = {}
+        for env in order_environments({k[0] for k in hv}):
+            ours, theirs = hv.get((env, g, reference), {}), hv.get((env, g, other), {})
+            labels = sorted(set(ours) & set(theirs), key=trial_key)
+            x = np.array([ours[t] for t in labels])
+            y = np.array([theirs[t] for t in labels])
+            independent = np.sqrt(x.var(ddof=1) + y.var(ddof=1)) if len(labels) > 1 else 0.0
+            out[g][env] = float((x - y).std(ddof=1) / independent) if independent > 0 else None
+    return out
+
+
 def _number(value: float | None, digits: int = 4) -> str:
     return "–" if value is None else f"{value:.{digits}f}"
 
@@ -150,6 +175,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--reference", default="omopso")
     parser.add_argument("--other", default="omopso-plus")
     parser.add_argument("--returns", choices=("held-out", "training"), default="held-out")
+    parser.add_argument(
+        "--generations-of",
+        type=Path,
+        help="a report of the paired study: also print, per generation, the ratio of the "
+        "training-HV difference's SD to the independent one (its indicators.csv)",
+    )
+    parser.add_argument("--generations", type=int, nargs="+", default=[0, 1, 2, 5, 10, 20])
     args = parser.parse_args(argv)
     try:
         if args.unpaired.is_file():
@@ -166,6 +198,18 @@ def main(argv: list[str] | None = None) -> int:
     )
     for trials in args.trials:
         print(markdown(power_rows(values, args.reference, args.other, trials), trials))
+    if args.generations_of is not None:
+        ratios = generation_ratios(
+            args.generations_of / "indicators.csv", args.reference, args.other, args.generations
+        )
+        envs = list(next(iter(ratios.values())))
+        print("generation | " + " | ".join(envs) + " | mean")
+        print("---:|" + "---:|" * len(envs) + "---:")
+        for g, per in ratios.items():
+            known = [v for v in per.values() if v is not None]
+            mean = float(np.mean(known)) if known else None
+            cells = [_number(per[e], 2) for e in envs]
+            print(f"{g} | " + " | ".join(cells) + f" | {_number(mean, 2)}")
     return 0
 
 

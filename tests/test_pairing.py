@@ -445,3 +445,12 @@ def test_pairing_power_reads_an_unpaired_report_and_gives_scale_free_ratios(
     assert "independent SD" in capsys.readouterr().out
     assert power.main([str(paired_reference), str(tmp_path / "report" / "table.md")]) == 2
     assert "not a report's final_indicators.csv" in capsys.readouterr().err
+
+
+def test_pairing_power_per_generation_is_zero_where_the_start_is_shared(paired_reference, tmp_path):
+    power = _benchmark()
+    report = tmp_path / "report"
+    assert main(["report", str(paired_reference), "--out", str(report)]) == 0
+    ratios = power.generation_ratios(report / "indicators.csv", "omopso", "moead", [0, 1])
+    assert ratios[0]["mo-swimmer-v5"] in (0.0, None)  # the same front in both trials' start
+    assert set(ratios) == {0, 1}
