@@ -19,11 +19,20 @@ from pathlib import Path
 
 import numpy as np
 
+from ..statistics import order_algorithms, order_environments
 from .loading import RunResult
 
 FRACTIONS = (0.1, 0.25, 0.5, 1.0)
 # Indicators reported at each fraction (those present in the indicator rows).
 FRACTION_INDICATORS = ("hv", "eum")
+
+
+def _in_order(keys) -> list[tuple[str, str]]:
+    """(env, algorithm) pairs in the report's order: environments, then the paper's algorithms."""
+    keys = list(keys)
+    envs = {e: i for i, e in enumerate(order_environments({e for e, _ in keys}))}
+    algorithms = {a: i for i, a in enumerate(order_algorithms({a for _, a in keys}))}
+    return sorted(keys, key=lambda k: (envs[k[0]], algorithms[k[1]]))
 
 
 def environment_budgets(runs: Iterable[RunResult]) -> dict[str, float]:
@@ -75,7 +84,8 @@ def budget_fractions(
     for run in runs:
         groups.setdefault((run.env, run.algorithm), []).append(run)
     table = []
-    for (env, algorithm), members in groups.items():
+    for env, algorithm in _in_order(groups):
+        members = groups[(env, algorithm)]
         budget = budgets.get(env, np.nan)
         for fraction in fractions:
             row: dict = {
@@ -107,7 +117,8 @@ def run_costs(runs: Iterable[RunResult]) -> list[dict]:
         wall, run_steps = _last_finite(run.wall_time), _last_finite(run.steps)
         groups.setdefault((run.env, run.algorithm), []).append((wall, run_steps))
     table = []
-    for (env, algorithm), pairs in groups.items():
+    for env, algorithm in _in_order(groups):
+        pairs = groups[(env, algorithm)]
         walls = np.array([w for w, _ in pairs])
         steps = np.array([s for _, s in pairs])
         known = np.isfinite(walls) & np.isfinite(steps) & (walls > 0)
