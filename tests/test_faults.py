@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from cli_checks import cli, one_line
 from serial_executor import SerialExecutor
 
 from omopso_rl import jobs
@@ -65,16 +66,6 @@ inertia.end = [0.0, 0.2]
 """
 
 
-def cli(capsys, *args) -> tuple[int, str, str]:
-    """``omopso-rl ARGS`` in this process: exit code, stdout, stderr."""
-    try:
-        code = main([str(a) for a in args])
-    except SystemExit as exit_:  # argparse
-        code = exit_.code
-    captured = capsys.readouterr()
-    return code, captured.out, captured.err
-
-
 def command(*args, env: dict | None = None, timeout: float = 300) -> subprocess.CompletedProcess:
     """``omopso-rl ARGS`` in a fresh interpreter (the environment decides what it imports)."""
     return subprocess.run(
@@ -84,15 +75,6 @@ def command(*args, env: dict | None = None, timeout: float = 300) -> subprocess.
         env=env,
         timeout=timeout,
     )
-
-
-def one_line(err: str, *fragments: str) -> str:
-    assert "Traceback" not in err, err
-    lines = err.strip().splitlines()
-    assert len(lines) == 1, err
-    for fragment in fragments:
-        assert fragment in lines[0], lines[0]
-    return lines[0]
 
 
 def write(folder: Path, text: str, name: str) -> Path:

@@ -18,6 +18,7 @@ import time
 from pathlib import Path
 
 import pytest
+from cli_checks import one_line
 from test_report import write_synthetic_run
 
 from omopso_rl.cli import main
@@ -74,13 +75,6 @@ def assert_no_leftovers(parent: Path) -> None:
     assert not left, left
 
 
-def _one_line(err: str, *fragments: str) -> None:
-    lines = err.strip().splitlines()
-    assert len(lines) == 1 and "Traceback" not in err, err
-    for fragment in fragments:
-        assert fragment in lines[0], lines[0]
-
-
 def _fail_late(monkeypatch, error: BaseException) -> None:
     """Make the report fail after its tables, figures and CSVs are written, just before the
     page: the point where an interrupted report used to leave a half-written folder. (A
@@ -107,7 +101,7 @@ def test_a_failed_report_leaves_no_folder(studies, tmp_path, capsys, monkeypatch
         assert code == 130 and "interrupted" in err
     else:
         assert code == 2
-        _one_line(err, f"cannot write {out}: No space left on device")
+        one_line(err, f"cannot write {out}: No space left on device")
     assert not out.exists()
     assert_no_leftovers(tmp_path)
     monkeypatch.undo()  # the next report is not blocked
@@ -166,7 +160,7 @@ def test_sigint_mid_report_leaves_the_old_report_or_the_new_one(studies, reports
     assert_no_leftovers(tmp_path)
 
 
-def test_a_report_being_written_refuses_a_second_process_in_one_line(studies, tmp_path, capsys):
+def test_a_report_being_written_refuses_a_second_process_inone_line(studies, tmp_path, capsys):
     out = tmp_path / "R"
     assert main(["report", str(studies[0]), "--out", str(out), *TRAINING]) == 0
     before = files(out)
@@ -174,7 +168,7 @@ def test_a_report_being_written_refuses_a_second_process_in_one_line(studies, tm
         code = main(["report", str(studies[1]), "--out", str(out), "--force", *TRAINING])
         err = capsys.readouterr().err
         assert code == 2
-        _one_line(err, f"{out} is in use by another omopso-rl process (PID")
+        one_line(err, f"{out} is in use by another omopso-rl process (PID")
         assert files(out) == before
     assert not (tmp_path / ".R.lock").exists()
 
@@ -200,7 +194,7 @@ def test_concurrent_report_force_never_mixes_two_studies(studies, reports, tmp_p
             _, err = process.communicate(timeout=120)
             assert process.returncode in (0, 2), err
             if process.returncode == 2:
-                _one_line(err, "is in use by another omopso-rl process")
+                one_line(err, "is in use by another omopso-rl process")
         assert comparable(out) in expected
         summary = json.loads((out / "summary.json").read_text())
         assert comparable(out) == expected[[str(s) for s in studies].index(summary["results_dir"])]
@@ -235,14 +229,14 @@ def test_a_half_written_report_of_an_older_version_is_replaced_by_force(
     code = main(["report", str(studies[0]), "--out", str(out), *TRAINING])
     err = capsys.readouterr().err
     assert code == 2
-    _one_line(err, "already exists", "pass --force to replace it")
+    one_line(err, "already exists", "pass --force to replace it")
     assert main(["report", str(studies[0]), "--out", str(out), "--force", *TRAINING]) == 0
     assert comparable(out) == comparable(reports[0])
     # a folder holding anything else is still refused, with or without --force
     (out / "notes.txt").write_text("mine")
     (out / "index.html").unlink()
     code = main(["report", str(studies[0]), "--out", str(out), "--force", *TRAINING])
-    _one_line(capsys.readouterr().err, "is not a report folder")
+    one_line(capsys.readouterr().err, "is not a report folder")
     assert (out / "notes.txt").exists()
 
 
@@ -272,7 +266,7 @@ def test_videos_without_imageio_ffmpeg_are_refused_before_any_work(
     code = main(["report", str(studies[0]), "--out", str(out), "--videos"])
     err = capsys.readouterr().err
     assert code == 2
-    _one_line(err, "videos need imageio-ffmpeg", "pip install 'omopso-rl[render]'")
+    one_line(err, "videos need imageio-ffmpeg", "pip install 'omopso-rl[render]'")
     assert not out.exists() and not list(tmp_path.iterdir())
     with pytest.raises(UserError, match="imageio-ffmpeg"):
         build_report(studies[0], out, videos=True)

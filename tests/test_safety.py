@@ -23,10 +23,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from cli_checks import cli, one_line
 from serial_executor import SerialExecutor
 
 from omopso_rl import study as study_module
-from omopso_rl.cli import main
 from omopso_rl.errors import UserError
 from omopso_rl.executors import JobFailure, LocalExecutor
 from omopso_rl.jobs import LOCK_FILE, FolderLock
@@ -54,23 +54,9 @@ max_episode_steps = 100
 IS_ROOT = hasattr(os, "geteuid") and os.geteuid() == 0
 
 
-def cli(capsys, *args) -> tuple[int, str, str]:
-    """``omopso-rl ARGS`` in this process: exit code, stdout, stderr."""
-    try:
-        code = main([str(a) for a in args])
-    except SystemExit as exit_:  # argparse
-        code = exit_.code
-    captured = capsys.readouterr()
-    return code, captured.out, captured.err
-
-
 def assert_one_line_error(code: int, err: str, *fragments: str) -> None:
     assert code == 2, err
-    assert "Traceback" not in err
-    lines = err.strip().splitlines()
-    assert len(lines) == 1, err
-    for fragment in fragments:
-        assert fragment in lines[0], lines[0]
+    one_line(err, *fragments)
 
 
 def write_study(folder: Path, text: str = TINY_STUDY, name: str = "tiny.toml") -> Path:
