@@ -25,21 +25,18 @@ from pathlib import Path
 
 import moocore
 import numpy as np
+from omopso_plus_quality import GENERATIONS, POP_SIZE
+from omopso_plus_quality import PROBLEMS as ALL_PROBLEMS
 from pymoo.core.problem import Problem
 from pymoo.problems import get_problem
 
 from omopso_rl.algorithms.registry import display_name, make_algorithm
 from omopso_rl.errors import UserError
 
-POP_SIZE = 100
-GENERATIONS = 250
+# The known-front settings of docs/algorithm.md, shared with omopso_plus_quality.py (25,000
+# evaluations: 100 x 250), on its ZDT and DTLZ problems.
 PROBLEMS: dict[str, dict] = {
-    "zdt1": {},
-    "zdt2": {},
-    "zdt3": {},
-    "zdt4": {},
-    "zdt6": {},
-    "dtlz2": {"n_var": 12, "n_obj": 3},
+    name: ALL_PROBLEMS[name] for name in ("zdt1", "zdt2", "zdt3", "zdt4", "zdt6", "dtlz2")
 }
 LABELS = {"dtlz2": "DTLZ2 (3 obj.)"}
 # OMOPSO's variants and NSGA-II beside the new algorithms; name -> (registry name, options)
