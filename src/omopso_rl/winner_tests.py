@@ -83,6 +83,12 @@ def smallest_rank_sum_p(n: int, m: int) -> float:
     return min(1.0, 2.0 / math.comb(n + m, n))
 
 
+def smallest_signed_rank_p(n: int) -> float:
+    """The smallest two-sided p-value a signed-rank test of ``n`` pairs can give (all of one
+    sign): 2 / 2^n."""
+    return 2.0 / 2**n if n else 1.0
+
+
 def smallest_friedman_p(n_blocks: int, k: int) -> float | None:
     """The smallest Friedman p-value over ``n_blocks`` blocks of ``k`` algorithms."""
     if n_blocks < 2 or k < 2:
@@ -102,14 +108,24 @@ def power_notes(summary: dict, labels: Mapping[str, str]) -> list[str]:
             counts.update(c["n"] for c in cells.values() if c)
     smallest = min(counts, default=0)
     k = len(summary["algorithms"])
+    signed = summary.get("test") == "signed-rank"  # a paired study's arrows
+    if signed:
+        floor = smallest_signed_rank_p(smallest)
+        if floor >= alpha:
+            notes.append(
+                f"With {smallest} paired trials no signed-rank test can reach "
+                f"p < {alpha:g} (the smallest possible p is {floor:.4f}): every "
+                "arrow is ↔ whatever the data."
+            )
     if smallest >= 2 and k >= 2:
         p = smallest_rank_sum_p(smallest, smallest)
         if p >= alpha:
-            notes.append(
-                f"With {smallest} trials against {smallest} no rank-sum test can reach "
-                f"p < {alpha:g} (the smallest possible p is {p:.3f}): every arrow is ↔ and no "
-                "winner can beat the others, whatever the data."
-            )
+            if not signed:  # the arrows' test; the winner's is rank-sum either way
+                notes.append(
+                    f"With {smallest} trials against {smallest} no rank-sum test can reach "
+                    f"p < {alpha:g} (the smallest possible p is {p:.3f}): every arrow is ↔ and "
+                    "no winner can beat the others, whatever the data."
+                )
         elif k > 2 and (k - 1) * p >= alpha:
             notes.append(
                 f"With {smallest} trials against {smallest} and {k - 1} comparisons per row, "

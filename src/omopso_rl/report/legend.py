@@ -106,26 +106,7 @@ def power_sentences(summary: dict) -> list[str]:
     """Where this study's tests cannot reach significance, whatever the data."""
     labels = {i: INDICATOR_LABELS.get(i, i) for i in summary["indicators"]}
     labels["overall"] = "the pooled ranking"
-    notes = power_notes(summary, labels)
-    if summary.get("test") == "signed-rank":
-        notes = [n for n in notes if "no rank-sum test can reach" not in n]
-        counts = {
-            c["n"]
-            for indicator in summary["indicators"]
-            for cells in summary[indicator]["cells"].values()
-            for c in cells.values()
-            if c
-        }
-        smallest = min(counts, default=0)
-        floor = 2.0 / 2**smallest if smallest else 1.0
-        if floor >= summary["alpha"]:
-            notes.insert(
-                0,
-                f"With {smallest} paired trials no signed-rank test can reach "
-                f"p < {summary['alpha']:g} (the smallest possible p is {floor:.4f}): every "
-                "arrow is ↔ whatever the data.",
-            )
-    return notes
+    return power_notes(summary, labels)
 
 
 def markdown_legend(summary: dict) -> str:
