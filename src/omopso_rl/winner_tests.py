@@ -110,11 +110,11 @@ def power_notes(summary: dict, labels: Mapping[str, str]) -> list[str]:
     k = len(summary["algorithms"])
     signed = summary.get("test") == "signed-rank"  # a paired study's arrows
     if signed:
-        floor = smallest_signed_rank_p(smallest)
-        if floor >= alpha:
+        signed_floor = smallest_signed_rank_p(smallest)
+        if signed_floor >= alpha:
             notes.append(
                 f"With {smallest} paired trials no signed-rank test can reach "
-                f"p < {alpha:g} (the smallest possible p is {floor:.4f}): every "
+                f"p < {alpha:g} (the smallest possible p is {signed_floor:.4f}): every "
                 "arrow is ↔ whatever the data."
             )
     if smallest >= 2 and k >= 2:
