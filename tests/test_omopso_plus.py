@@ -1,6 +1,8 @@
 """OMOPSO-RL+: each addition on hand-computed cases, its budget, quality floors, and the paper
 variant left exactly as it was."""
 
+from dataclasses import replace
+
 import moocore
 import numpy as np
 import pytest
@@ -132,14 +134,20 @@ def test_acceleration_end_makes_the_last_update_the_papers():
     # every particle (chi = 1, no reversal), the first draws from SMPSO's range.
     drawn = []
 
-    class Recording(OMOPSO):
-        def _coefficient(self, value, n, update, planned):
-            c = super()._coefficient(value, n, update, planned)
+    def recording(coefficient):
+        def draw(update, planned, n, rng):
+            c = coefficient(update, planned, n, rng)
             drawn.append((update, np.atleast_1d(c).copy()))
             return c
 
-    algorithm = Recording(pop_size=10, variant="plus", acceleration_end=1.5)
-    minimize(get_problem("zdt1"), algorithm, ("n_gen", 6), seed=3)
+        return draw
+
+    algorithm = OMOPSO(pop_size=10, variant="plus", acceleration_end=1.5)
+    algorithm.setup(get_problem("zdt1"), termination=("n_gen", 6), seed=3)
+    rule = algorithm.move  # the velocity rule chosen at setup: record what c1 and c2 draw
+    algorithm.move = replace(rule, c1=recording(rule.c1), c2=recording(rule.c2))
+    while algorithm.has_next():
+        algorithm.next()
     first = np.concatenate([c for u, c in drawn if u == 1])
     last = np.concatenate([c for u, c in drawn if u == 5])
     assert first.min() >= 1.5 and first.max() > 2.0
