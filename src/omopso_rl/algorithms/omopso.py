@@ -16,12 +16,13 @@ the variants is resolved once at setup into a small component: the velocity rule
 coefficients, constriction, velocity limit: :mod:`.velocity`), the mutation (:mod:`.mutation`),
 the crowding measure, the leaders' and the ε-archive's update (:mod:`.omopso_archive`), the
 local steps and the re-evaluations (:mod:`.member_evaluations`). One generation reads the same
-for all of them and never looks at the settings.
+for all of them and branches on no setting.
 """
 
 from __future__ import annotations
 
 import math
+from functools import partial
 from typing import Any
 
 import numpy as np
@@ -144,6 +145,7 @@ class OMOPSO(Algorithm):
             params, problem.n_obj, problem.n_var, self.leaders_capacity
         )
         self.move = velocity_rule(params, self.xl, self.xu)
+        self.confine = partial(confine_to_bounds, xl=self.xl, xu=self.xu, rule=params.boundary)
         self.mutate = mutation_of(params, self.xl, self.xu, self.mutation_probability)
         self.local_steps, self.reevaluation = member_evaluations(
             params, self.xl, self.xu, self.crowding, self.archive_update
@@ -194,7 +196,7 @@ class OMOPSO(Algorithm):
         planned = self._planned_generations()
         best = positions(self.personal_best, n_var)
         V = self.move(self.velocity, X, best, leader, update, planned, rng)
-        X, self.velocity = confine_to_bounds(X + V, V, self.xl, self.xu, self.parameters.boundary)
+        X, self.velocity = self.confine(X + V, V)
         X = self.mutate(X, update, planned, rng)
         # Before any evaluation succeeded the archive is empty; the leaders stand in for it.
         members = self._epsilon_archive if len(self._epsilon_archive) else self.leaders

@@ -24,7 +24,6 @@ from ..errors import UserError
 from ..local_search import LOCAL_SEARCHES
 from ..operators import BOUNDARY_RULES
 
-VARIANTS = ("paper", "classic", "plus")
 INERTIA_RULES = ("schedule", "uniform")
 MUTATIONS = ("polynomial", "thirds")
 
@@ -45,6 +44,52 @@ ALGORITHM_KEYWORDS = frozenset(
 
 Coefficient = float | tuple[float, float]
 
+# OMOPSO-RL+'s additions to the paper's variant, each a set of parameters that can be switched
+# on alone (the ablation of docs/algorithm.md measures each one).
+PLUS_ADDITIONS: dict[str, dict[str, Any]] = {
+    # SMPSO's velocity rules (coefficients in [1.5, 2.5], constriction, |v| <= half the range),
+    # the coefficients' range falling to the paper's c1 = c2 = 1.5 over the run.
+    "velocity": {
+        "c1": (1.5, 2.5),
+        "c2": (1.5, 2.5),
+        "constriction": True,
+        "velocity_limit": 0.5,
+        "acceleration_end": 1.5,
+    },
+    # SMPSO's mutation: probability 1/n_var, index 20, on a sixth of the swarm.
+    "mutation": {"mutation_probability": None, "distribution_index": 20.0, "mutated_share": 1 / 6},
+    # Truncation and leader tournament by the special crowding distance (weights and returns).
+    "crowding": {"crowding": "decision-objective"},
+    # (1+1)-style Gaussian steps around archive members, a fifth of each generation's budget.
+    "local_search": {"local_search": "gaussian", "local_search_share": 0.2},
+    # Re-evaluation of archive members, a tenth of each generation's budget.
+    "reevaluation": {"reevaluation_share": 0.1},
+    # An unbounded ε-archive, as jMetal's (its ε-grid still bounds it).
+    "archive": {"archive_capacity": math.inf},
+}
+# The additions OMOPSO-RL+ keeps (the measurements behind the choice: docs/algorithm.md).
+PLUS_KEPT = ("velocity", "mutation", "local_search", "archive")
+
+# The defaults of each variant; any parameter not listed keeps the dataclass default (the paper's).
+VARIANT_DEFAULTS: dict[str, dict[str, Any]] = {
+    "paper": {},
+    "classic": {
+        "inertia": (0.1, 0.5),
+        "inertia_rule": "uniform",
+        "c1": (1.5, 2.0),
+        "c2": (1.5, 2.0),
+        "mutation": "thirds",
+        "mutation_probability": None,
+        "epsilon": 0.0075,
+        "archive_capacity": math.inf,
+        "leaders_capacity": 100,
+    },
+    "plus": {key: value for name in PLUS_KEPT for key, value in PLUS_ADDITIONS[name].items()},
+}
+# The variants: one entry of VARIANT_DEFAULTS each (a variant is checked against that table).
+VARIANTS = tuple(VARIANT_DEFAULTS)
+
+
 # A check takes a setting's name and value and returns what is wrong with it, or None.
 Check = Callable[[str, Any], str | None]
 
@@ -60,7 +105,7 @@ def _rule(fails: Callable[[Any], bool], phrase: str, show=str, optional: bool = 
     return check
 
 
-def _one_of(choices: Sequence[str], label: str | None = None) -> Check:
+def _one_of(choices: Sequence[str] | dict[str, Any], label: str | None = None) -> Check:
     def check(name: str, value: Any) -> str | None:
         if value in choices:
             return None
@@ -106,6 +151,9 @@ def _setting(default: Any, help: str, check: Check | None = None, convert=None) 
     return field(default=default, metadata={"help": help, "check": check, "convert": convert})
 
 
+_variant = _one_of(VARIANT_DEFAULTS, "OMOPSO variant")
+
+
 @dataclass(frozen=True)
 class OMOPSOParameters:
     """The settings of one OMOPSO configuration; the defaults are the paper's variant.
@@ -115,7 +163,7 @@ class OMOPSOParameters:
     :meth:`for_variant`, which takes a variant's defaults and checks the result.
     """
 
-    variant: str = _setting("paper", "paper, classic or plus", _one_of(VARIANTS, "OMOPSO variant"))
+    variant: str = _setting("paper", "a name of VARIANT_DEFAULTS (paper, classic, plus)", _variant)
     pop_size: int = _setting(
         20,
         "evaluations per generation (the swarm, unless local steps or re-evaluations take some)",
@@ -259,7 +307,7 @@ class OMOPSOParameters:
         cls, variant: str = "paper", pop_size: int = 20, **overrides: Any
     ) -> OMOPSOParameters:
         """The parameters of ``variant``, with the non-``None`` ``overrides`` applied."""
-        complaint = _one_of(VARIANTS, "OMOPSO variant")("variant", variant)
+        complaint = _variant("variant", variant)
         if complaint:
             raise UserError(complaint)
         converters = {f.name: f.metadata["convert"] for f in fields(cls)}
@@ -305,49 +353,6 @@ class OMOPSOParameters:
 
 # The keyword options of OMOPSO(...): every setting but the two positional ones.
 OPTIONS = tuple(f.name for f in fields(OMOPSOParameters) if f.name not in ("variant", "pop_size"))
-
-# OMOPSO-RL+'s additions to the paper's variant, each a set of parameters that can be switched
-# on alone (the ablation of docs/algorithm.md measures each one).
-PLUS_ADDITIONS: dict[str, dict[str, Any]] = {
-    # SMPSO's velocity rules (coefficients in [1.5, 2.5], constriction, |v| <= half the range),
-    # the coefficients' range falling to the paper's c1 = c2 = 1.5 over the run.
-    "velocity": {
-        "c1": (1.5, 2.5),
-        "c2": (1.5, 2.5),
-        "constriction": True,
-        "velocity_limit": 0.5,
-        "acceleration_end": 1.5,
-    },
-    # SMPSO's mutation: probability 1/n_var, index 20, on a sixth of the swarm.
-    "mutation": {"mutation_probability": None, "distribution_index": 20.0, "mutated_share": 1 / 6},
-    # Truncation and leader tournament by the special crowding distance (weights and returns).
-    "crowding": {"crowding": "decision-objective"},
-    # (1+1)-style Gaussian steps around archive members, a fifth of each generation's budget.
-    "local_search": {"local_search": "gaussian", "local_search_share": 0.2},
-    # Re-evaluation of archive members, a tenth of each generation's budget.
-    "reevaluation": {"reevaluation_share": 0.1},
-    # An unbounded ε-archive, as jMetal's (its ε-grid still bounds it).
-    "archive": {"archive_capacity": math.inf},
-}
-# The additions OMOPSO-RL+ keeps (the measurements behind the choice: docs/algorithm.md).
-PLUS_KEPT = ("velocity", "mutation", "local_search", "archive")
-
-# The defaults of each variant; any parameter not listed keeps the dataclass default (the paper's).
-VARIANT_DEFAULTS: dict[str, dict[str, Any]] = {
-    "paper": {},
-    "classic": {
-        "inertia": (0.1, 0.5),
-        "inertia_rule": "uniform",
-        "c1": (1.5, 2.0),
-        "c2": (1.5, 2.0),
-        "mutation": "thirds",
-        "mutation_probability": None,
-        "epsilon": 0.0075,
-        "archive_capacity": math.inf,
-        "leaders_capacity": 100,
-    },
-    "plus": {key: value for name in PLUS_KEPT for key, value in PLUS_ADDITIONS[name].items()},
-}
 
 
 def takes_options(init: Callable) -> Callable:
