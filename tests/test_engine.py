@@ -221,7 +221,8 @@ def test_a_mujoco_error_in_a_batch_step_is_raised(direct_step):
     import mujoco
     import mujoco.batch
 
-    from omopso_rl.evaluation.mujoco_direct import BatchPhysics, direct_family
+    from omopso_rl.evaluation.mujoco_direct import direct_family
+    from omopso_rl.evaluation.physics import BatchPhysics
 
     family = direct_family("mo-hopper-v5")
     spec = mujoco.MjSpec.from_file(family.env.fullpath)

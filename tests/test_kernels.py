@@ -5,7 +5,8 @@ import pytest
 
 from omopso_rl.evaluation import diverged
 from omopso_rl.evaluation.kernels import INSTABILITY_WARNINGS
-from omopso_rl.evaluation.mujoco_direct import BatchPhysics, direct_family
+from omopso_rl.evaluation.mujoco_direct import direct_family
+from omopso_rl.evaluation.physics import BatchPhysics, rne_post_constraint
 
 # Every family with a kernel, and the 2-objective hopper (its other reward expression).
 KERNEL_ENVIRONMENTS = [
@@ -79,8 +80,6 @@ def test_instability_warnings_are_mujocos_bad_state_warnings():
 def test_contact_forces_called_holding_the_gil_are_the_bindings():
     import mujoco
 
-    from omopso_rl.evaluation.mujoco_direct import _rne_post_constraint
-
     family = direct_family("mo-ant-v5")
     model, rng = family.model, np.random.default_rng(3)
     ours, theirs = mujoco.MjData(model), mujoco.MjData(model)
@@ -91,7 +90,7 @@ def test_contact_forces_called_holding_the_gil_are_the_bindings():
         for data in (ours, theirs):
             data.ctrl[:] = ctrl
             mujoco.mj_step(model, data, nstep=family.frame_skip)
-        _rne_post_constraint(model, ours)
+        rne_post_constraint(model, ours)
         mujoco.mj_rnePostConstraint(model, theirs)
         np.testing.assert_array_equal(ours.cfrc_ext, theirs.cfrc_ext)
     assert np.abs(ours.cfrc_ext).max() > 0

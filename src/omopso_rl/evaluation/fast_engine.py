@@ -17,7 +17,9 @@ import numpy as np
 from .. import envs
 from ..policies import ACTIVATIONS, PolicySpec
 from ..seeding import action_generator, episode_reset_seed
-from . import DIVERGED_RETURN, Evaluation, EvaluationSettings, diverged
+from .contract import DIVERGED_RETURN, Evaluation, EvaluationSettings, diverged
+from .gym_engine import instability_count
+from .mujoco_direct import DirectSimulation, direct_family
 
 # Most real environment objects the generic path keeps at once.
 _MAX_ENVIRONMENT_OBJECTS = 64
@@ -93,8 +95,6 @@ class EnvironmentObjects:
     def __init__(
         self, settings: EvaluationSettings, n_tasks: int, first_env, spec: PolicySpec
     ) -> None:
-        from .gym_engine import instability_count
-
         self._instability_count = instability_count
         self.envs = [first_env] + [
             envs.make_env(settings.env_id, settings.max_episode_steps) for _ in range(n_tasks - 1)
@@ -183,8 +183,6 @@ def run_lockstep(
 
 def evaluate(settings: EvaluationSettings, weights: np.ndarray, seed: int) -> Evaluation:
     """Evaluate each policy on ``settings.episodes`` seeded episodes, all in one lockstep run."""
-    from .mujoco_direct import DirectSimulation, direct_family
-
     n_tasks = len(weights) * settings.episodes
     if n_tasks == 0:
         n_objectives = envs.describe(settings.env_id)[2]

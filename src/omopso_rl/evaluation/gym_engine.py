@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
+import mujoco
 import numpy as np
 
 from ..envs import make_env
 from ..policies import PolicySpec
 from ..seeding import action_generator, episode_reset_seed
-from . import DIVERGED_RETURN, Evaluation, EvaluationSettings
+from .contract import DIVERGED_RETURN, Evaluation, EvaluationSettings
 
 # MuJoCo warnings that mean the simulation became unstable (it then resets itself silently).
 _INSTABILITY_WARNINGS = ("mjWARN_BADQACC", "mjWARN_BADQPOS", "mjWARN_BADQVEL")
@@ -18,8 +19,6 @@ def instability_count(env) -> int:
     data = getattr(env.unwrapped, "data", None)
     if data is None or not hasattr(data, "warning"):
         return 0
-    import mujoco
-
     return sum(
         int(data.warning[getattr(mujoco.mjtWarning, w)].number) for w in _INSTABILITY_WARNINGS
     )

@@ -1,7 +1,7 @@
 """Compiled per-step arithmetic of the Batch families: observation, reward, end of episode.
 
 After each lockstep step, one call per family reads the live simulations' state rows and
-returns what the family's numpy methods (:mod:`.mujoco_direct`) compute in some thirty
+returns what the family's numpy methods (:mod:`.families`) compute in some thirty
 numpy calls: the observations, the float32 vector rewards (as float64), ``terminated``, and
 ``bad`` (an instability warning since the reset, or a non-finite observation or reward).
 At a few live episodes those numpy calls cost as much as the physics; here they are one
