@@ -11,15 +11,8 @@ from .opengl import set_aside_missing_gl  # noqa: E402
 
 set_aside_missing_gl()  # before anything imports MuJoCo
 
+from .algorithms.omopso import OMOPSO  # noqa: E402
 from .evaluation import evaluate_policies  # noqa: E402
 from .problem import make_problem  # noqa: E402
 
 __all__ = ["OMOPSO", "evaluate_policies", "make_problem", "__version__"]
-
-
-def __getattr__(name: str):
-    if name == "OMOPSO":
-        from .algorithms.omopso import OMOPSO
-
-        return OMOPSO
-    raise AttributeError(name)

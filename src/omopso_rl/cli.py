@@ -22,6 +22,8 @@ COMMANDS = (
     "envs",
     "render",
 )
+# the module of each sub-command by the name typed on the command line
+COMMAND_NAMES = {name.replace("_", "-"): name for name in COMMANDS}
 
 
 class OneLineParser(argparse.ArgumentParser):
@@ -31,14 +33,25 @@ class OneLineParser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(command: str | None = None) -> argparse.ArgumentParser:
+    """The ``omopso-rl`` parser with every sub-command's options, or with only ``command``'s.
+
+    Each sub-command's module imports at its top what its handler runs (the report imports
+    plotting, a study the job service), so a command line that names its sub-command loads
+    that module alone; the others are then entered by name only, which is all that parsing
+    that command line (and its errors) shows of them.
+    """
     parser = OneLineParser(
         prog="omopso-rl",
         description="Multi-objective RL by particle swarm (OMOPSO-RL) and evolutionary search.",
     )
     parser.add_argument("--version", action="version", version=f"omopso-rl {__version__}")
     subparsers = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+    chosen = COMMAND_NAMES.get(command or "")
     for name in COMMANDS:
+        if chosen is not None and name != chosen:
+            subparsers.add_parser(name.replace("_", "-"))
+            continue
         try:
             module = import_module(f"omopso_rl.commands.{name}")
         except ModuleNotFoundError as error:
@@ -50,7 +63,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
+    argv = sys.argv[1:] if argv is None else list(argv)
+    # the sub-command when it comes first (else, e.g. with --help, every one is built)
+    parser = build_parser(argv[0] if argv else None)
     args = parser.parse_args(argv)
     try:
         # SIGTERM stops every command as Ctrl-C does: workers are ended, finished runs stay

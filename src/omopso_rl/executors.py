@@ -20,6 +20,7 @@ row); the executor hands each report to the driver's ``progress(item, payload)``
 
 from __future__ import annotations
 
+import multiprocessing
 import os
 import signal
 import socket
@@ -27,6 +28,8 @@ import threading
 import traceback
 from collections import deque
 from collections.abc import Callable, Iterable, Iterator
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
 from typing import Any
 
@@ -120,9 +123,6 @@ class LocalExecutor:
         self._events = None
 
     def _start(self):
-        import multiprocessing
-        from concurrent.futures import ProcessPoolExecutor
-
         _single_thread_environment()
         context = multiprocessing.get_context("spawn")
         # A SimpleQueue writes at put(): a job's reports are in the pipe before its result.
@@ -166,9 +166,6 @@ class LocalExecutor:
         payload)`` for each report of a running job, and ``lost(item, losses)`` when a job was
         lost with a worker and will be run again.
         """
-        from concurrent.futures import FIRST_COMPLETED, Future, wait
-        from concurrent.futures.process import BrokenProcessPool
-
         queue = deque(enumerate(items))
         losses: dict[int, int] = {}
         running: dict = {}  # future -> (token, item)

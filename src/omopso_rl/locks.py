@@ -9,6 +9,7 @@ it (:func:`sibling_lock`).
 
 from __future__ import annotations
 
+import fcntl
 import json
 import os
 import socket
@@ -56,8 +57,6 @@ class FolderLock:
         return data if isinstance(data, dict) else None
 
     def acquire(self) -> FolderLock:
-        import fcntl
-
         with writing(self.out):
             self._created = not self.out.exists()
             self.out.mkdir(parents=True, exist_ok=True)

@@ -12,10 +12,9 @@ from __future__ import annotations
 import sys
 import time
 from collections.abc import Callable
-from typing import TYPE_CHECKING, Any, TextIO
+from typing import Any, TextIO
 
-if TYPE_CHECKING:
-    from tqdm import tqdm
+from tqdm import tqdm
 
 
 def _is_terminal(stream: TextIO) -> bool:
@@ -94,8 +93,6 @@ class RunProgress:
         by_steps = "budget_steps" in row  # an algorithm that trains on its own (PGMORL)
         if self.terminal:
             if self.bar is None:  # created on the first generation, after all checks passed
-                from tqdm import tqdm
-
                 self.bar = tqdm(
                     total=row["budget_steps"] if by_steps else self.rate.total,
                     unit="step" if by_steps else "gen",
@@ -161,8 +158,6 @@ class JobsProgress:
         self.jobs: dict[Any, dict] = {}  # running job -> its rate, bar and last line time
         self.bar = None
         if self.terminal and not quiet:
-            from tqdm import tqdm
-
             self.bar = tqdm(
                 total=total,
                 initial=done,
@@ -203,8 +198,6 @@ class JobsProgress:
         entry = {"rate": GenerationRate(total_generations or 0), "last": None, "bar": None}
         self.jobs[job] = entry
         if self.bar is not None and total_generations:
-            from tqdm import tqdm
-
             entry["bar"] = tqdm(
                 total=total_generations,
                 unit="gen",

@@ -15,7 +15,10 @@ import os
 from dataclasses import dataclass
 from pathlib import Path
 
+from .envs import describe
 from .errors import UserError
+from .policies import PolicySpec
+from .testproblems import TEST_PROBLEMS
 
 # A Python process with MuJoCo, Gymnasium and pymoo loaded, before any run-dependent memory.
 PROCESS_BYTES = 300 * 2**20
@@ -121,10 +124,6 @@ def run_memory(
 
 def spec_memory(spec) -> MemoryEstimate:
     """:func:`run_memory` of a :class:`~omopso_rl.runner.RunSpec` (reads the environment)."""
-    from .envs import describe
-    from .policies import PolicySpec
-    from .testproblems import TEST_PROBLEMS
-
     if spec.env_id in TEST_PROBLEMS:  # decision vectors, no episodes
         n_var, n_objectives = TEST_PROBLEMS[spec.env_id]
         return run_memory(n_var, n_objectives, spec.pop_size, 1, spec.generations, 1)

@@ -58,6 +58,7 @@ import numpy as np
 from scipy import stats
 
 from .algorithms.registry import ALGORITHMS
+from .envs import PAPER_ENVIRONMENTS
 from .errors import UserError
 from .indicators import HIGHER_IS_BETTER, INDICATOR_NAMES
 from .pairwise import (
@@ -112,8 +113,6 @@ def order_algorithms(names: Iterable[str]) -> list[str]:
 
 def order_environments(names: Iterable[str]) -> list[str]:
     """The paper's environment order, other environments after it in alphabetical order."""
-    from .envs import PAPER_ENVIRONMENTS
-
     names = set(names)
     known = [e for e in PAPER_ENVIRONMENTS if e in names]
     return known + sorted(names - set(known))

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import numpy as np
 from pymoo.core.problem import Problem
+from pymoo.problems import get_problem
 
 from .errors import UserError
 
@@ -67,8 +68,6 @@ class TestProblem(Problem):
             raise UserError(
                 f"unknown test problem {name!r}; choose one of {', '.join(TEST_PROBLEMS)}"
             )
-        from pymoo.problems import get_problem
-
         self.name = name
         self.inner = get_problem(name)
         self.objective_names = objective_names(name)

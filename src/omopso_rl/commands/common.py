@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import json
 import math
 import signal
 import sys
@@ -10,6 +11,11 @@ import threading
 from collections.abc import Callable
 from pathlib import Path
 from typing import TypeVar
+
+from ..errors import UserError
+from ..evaluation import DEFAULT_ENGINE, ENGINES
+from ..render import parse_size
+from ..resources import usable_cores
 
 T = TypeVar("T")
 
@@ -110,9 +116,6 @@ def positive_float(text: str) -> float:
 
 def frame_size(text: str) -> tuple[int, int]:
     """``"320x240"`` -> ``(320, 240)`` (see :func:`omopso_rl.render.parse_size`)."""
-    from ..errors import UserError
-    from ..render import parse_size
-
     try:
         return parse_size(text)
     except UserError as error:
@@ -121,8 +124,6 @@ def frame_size(text: str) -> tuple[int, int]:
 
 def key_value(text: str) -> tuple[str, object]:
     """``"epsilon=0.01"`` -> ``("epsilon", 0.01)``; values parsed as JSON where they can be."""
-    import json
-
     key, sep, value = text.partition("=")
     if not sep or not key.strip():
         raise argparse.ArgumentTypeError(f"expected KEY=VALUE, got {text!r}")
@@ -134,9 +135,6 @@ def key_value(text: str) -> tuple[str, object]:
 
 def add_engine_options(parser: argparse.ArgumentParser, max_steps_default=None) -> None:
     """``--engine``, ``--workers`` and ``--max-episode-steps``."""
-    from ..evaluation import DEFAULT_ENGINE, ENGINES
-    from ..resources import usable_cores
-
     parser.add_argument(
         "--engine",
         choices=sorted(ENGINES),

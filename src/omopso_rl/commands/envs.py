@@ -4,6 +4,10 @@ from __future__ import annotations
 
 import argparse
 
+import gymnasium as gym
+
+from ..envs import OBJECTIVE_NAMES, PAPER_ENVIRONMENTS, install_hint, missing_packages
+
 
 def add_parser(subparsers) -> None:
     parser = subparsers.add_parser(
@@ -18,9 +22,6 @@ def add_parser(subparsers) -> None:
 
 def environment_ids() -> list[str]:
     """The ids registered by MO-Gymnasium, sorted."""
-    import gymnasium as gym
-
-    from ..envs import OBJECTIVE_NAMES
 
     ids = {
         env_id
@@ -31,8 +32,6 @@ def environment_ids() -> list[str]:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..envs import PAPER_ENVIRONMENTS, install_hint, missing_packages
-
     for env_id in environment_ids():
         missing, extra = missing_packages(env_id)
         if missing:

@@ -3,8 +3,20 @@
 from __future__ import annotations
 
 import argparse
+import csv
+import io
 import sys
 
+import numpy as np
+
+from ..envs import check_env_id, describe
+from ..errors import UserError
+from ..evaluation import evaluate
+from ..outputs import EVALUATION_CSV, check_output, write_text_atomic
+from ..policies import PolicySpec
+from ..resources import cap_workers, check_memory
+from ..runfolder import load_run, require_policies
+from ..runner import RunSpec
 from .common import add_engine_options, folder_path, non_negative_int, positive_int
 
 
@@ -51,19 +63,6 @@ def table(header: list[str], rows: list[list[str]]) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
-    import csv
-    import io
-
-    import numpy as np
-
-    from ..envs import check_env_id, describe
-    from ..errors import UserError
-    from ..evaluation import evaluate
-    from ..outputs import EVALUATION_CSV, check_output, write_text_atomic
-    from ..policies import PolicySpec
-    from ..resources import cap_workers, check_memory
-    from ..runfolder import load_run, require_policies
-    from ..runner import RunSpec
 
     if args.seed >= 2**63:
         raise UserError(f"--seed must lie in [0, 2**63), got {args.seed}")

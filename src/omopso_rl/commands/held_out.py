@@ -4,13 +4,22 @@ from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
 
+from tqdm import tqdm
+
+from ..errors import UserError
+from ..heldout import DEFAULT_EPISODES, add_held_out
+from ..jobs import FolderLock, amend_identity
+from ..outputs import writing
+from ..resources import cap_workers, check_memory
+from ..runfolder import find_runs, load_run
+from ..runner import RunSpec
+from ..study import STUDY_FILE
 from .common import folder_path, positive_int
 
 
 def add_parser(subparsers) -> None:
-    from ..heldout import DEFAULT_EPISODES
-
     parser = subparsers.add_parser(
         "held-out",
         help="re-evaluate the final set of existing run folders on held-out episodes",
@@ -45,15 +54,6 @@ def add_parser(subparsers) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from pathlib import Path
-
-    from ..errors import UserError
-    from ..jobs import FolderLock, amend_identity
-    from ..resources import cap_workers, check_memory
-    from ..runfolder import find_runs, load_run
-    from ..runner import RunSpec
-    from ..study import STUDY_FILE
-
     root = Path(args.results_dir)
     if not root.is_dir():
         raise UserError(f"{root}: no such directory")
@@ -99,12 +99,6 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _add(args, root, folders, workers) -> int:
-    from tqdm import tqdm
-
-    from ..errors import UserError
-    from ..heldout import add_held_out
-    from ..outputs import writing
-
     added = present = 0
     failed: list[str] = []
     bar = tqdm(folders, unit="run", file=sys.stderr, dynamic_ncols=True, disable=args.quiet)

@@ -3,8 +3,12 @@
 from __future__ import annotations
 
 import argparse
+import shutil
+import tempfile
 from pathlib import Path
 
+from ..outputs import VIDEO_FOLDER, check_output, writing
+from ..render import Rendering, render_run
 from .common import folder_path, frame_size, non_negative_int, positive_float, positive_int
 
 
@@ -62,12 +66,6 @@ def add_parser(subparsers) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    import shutil
-    import tempfile
-
-    from ..outputs import VIDEO_FOLDER, check_output, writing
-    from ..render import Rendering, render_run
-
     rendering = Rendering(
         episodes=args.episodes,
         seed=args.seed,

@@ -3,8 +3,12 @@
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
 from ..algorithms.registry import ALGORITHMS
+from ..errors import UserError
+from ..outputs import REPORT_FOLDER, check_output, writing
+from ..report import build_report
 from .common import folder_path
 
 
@@ -85,12 +89,6 @@ def _command(args: argparse.Namespace) -> list[str]:
 
 
 def run(args: argparse.Namespace) -> int:
-    from pathlib import Path
-
-    from ..errors import UserError
-    from ..outputs import REPORT_FOLDER, check_output, writing
-    from ..report import build_report
-
     results = Path(args.results_dir)
     if not results.is_dir():
         raise UserError(f"{results}: no such directory")

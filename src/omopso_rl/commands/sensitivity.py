@@ -4,7 +4,12 @@ from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
 
+from ..executors import check_reachable
+from ..jobs import FAILURES_FILE
+from ..outputs import SENSITIVITY_FOLDER, check_output
+from ..sensitivity import load, run_sensitivity
 from .common import positive_int, report_failures
 
 
@@ -33,19 +38,11 @@ def add_parser(subparsers) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from pathlib import Path
-
-    from ..jobs import FAILURES_FILE
-    from ..outputs import SENSITIVITY_FOLDER, check_output
-    from ..sensitivity import load, run_sensitivity
-
     check_output(args.out, SENSITIVITY_FOLDER)
 
     overrides = {"workers": args.workers, "executor": args.executor, "address": args.address}
     sensitivity = load(args.sensitivity_file, overrides)
     if sensitivity.address is not None:  # before the folder is opened: nothing is written
-        from ..executors import check_reachable
-
         check_reachable(sensitivity.address)
     out = Path(args.out)
     result = run_sensitivity(sensitivity, out, source=args.sensitivity_file, quiet=args.quiet)

@@ -3,8 +3,11 @@
 from __future__ import annotations
 
 import argparse
+import json
 
 from ..algorithms.registry import ALGORITHMS
+from ..outputs import STATS_JSON, check_output, write_text_atomic
+from ..statistics import read_table, summarise
 from .common import open_unit_float
 
 
@@ -40,11 +43,6 @@ def add_parser(subparsers) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    import json
-
-    from ..outputs import STATS_JSON, check_output, write_text_atomic
-    from ..statistics import read_table, summarise
-
     out = check_output(args.out, STATS_JSON, args.force) if args.out is not None else None
     summary = summarise(read_table(args.table), alpha=args.alpha, reference=args.reference)
     text = json.dumps(summary, indent=2) + "\n"
