@@ -284,6 +284,7 @@ def test_a_sensitivity_analysis_takes_the_panels_options(tmp_path):
         load(path)
 
 
+@pytest.mark.slow  # two searches of 60 generations
 def test_cmopso_draws_its_elite_tournaments_from_the_run_seed():
     # pymoo's CMOPSO truncates its elite archive by tournaments drawn from a fresh, unseeded
     # generator: the same seed gave another front every time (HV 0.15, 0.007, 0.13 here).

@@ -120,3 +120,19 @@ def test_the_paper_policy_is_written_as_before():
     }
     with pytest.raises(UserError, match="head"):
         PolicySpec(3, "continuous", 1, head="tanh")
+
+
+def test_policies_fit_only_an_environment_with_their_observations_and_actions():
+    box = gym.spaces.Box
+    policies = spec_continuous(hidden=(3,))
+    # the architecture may differ; the observations and actions may not
+    policies.check_fits(spec_continuous(hidden=(8, 8)), "five-by-two")
+    wider = PolicySpec.from_spaces(box(-1, 1, (6,)), box(-1, 1, (2,)))
+    with pytest.raises(
+        UserError,
+        match="take 5 observations and give 2 continuous actions; wide has 6 and 2 continuous",
+    ):
+        policies.check_fits(wider, "wide")
+    discrete = PolicySpec.from_spaces(box(-1, 1, (5,)), gym.spaces.Discrete(2))
+    with pytest.raises(UserError, match="wide has 5 and 2 discrete"):
+        policies.check_fits(discrete, "wide")

@@ -46,17 +46,18 @@ def test_eum_by_hand():
     assert np.isnan(expected_utility(np.empty((0, 2)), weights))
 
 
+@pytest.mark.slow  # the default weights: pymoo's Riesz s-energy optimisation, seconds each
 def test_eum_of_one_point_is_its_mean_weighted_return():
     point = np.array([[2.0, -3.0, 5.0]])
     weights = utility_weights(3)
     assert expected_utility(point) == pytest.approx(float((weights @ point[0]).mean()), rel=1e-12)
+    assert utility_indicators(point) == {"eum": expected_utility(point), "cardinality": 1.0}
 
 
 def test_cardinality_counts_distinct_non_dominated_points():
     points = np.array([[1.0, 0.0], [0.0, 1.0], [0.5, 0.2], [0.5, 0.2], [0.0, 0.0], [np.inf, 1]])
     assert cardinality(points) == 3
     assert cardinality(np.empty((0, 2))) == 0
-    assert utility_indicators(points)["cardinality"] == 3
 
 
 @pytest.mark.slow

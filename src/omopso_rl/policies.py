@@ -107,6 +107,20 @@ class PolicySpec:
             return cls(obs_dim, "continuous", len(low), hidden, activation, low, high)
         raise UserError(f"actions must be a Discrete or Box space, not {action_space}")
 
+    def check_fits(self, env_policy: PolicySpec, env_id: str) -> None:
+        """A one-line UserError unless these policies take the observations and give the
+        actions of ``env_id``, whose own policies are ``env_policy``."""
+        if (self.obs_dim, self.action_type, self.action_dim) != (
+            env_policy.obs_dim,
+            env_policy.action_type,
+            env_policy.action_dim,
+        ):
+            raise UserError(
+                f"the policies take {self.obs_dim} observations and give {self.action_dim} "
+                f"{self.action_type} actions; {env_id} has {env_policy.obs_dim} and "
+                f"{env_policy.action_dim} {env_policy.action_type}"
+            )
+
     @property
     def layer_sizes(self) -> tuple[int, ...]:
         return (self.obs_dim, *self.hidden, self.action_dim)

@@ -74,16 +74,10 @@ def run(args: argparse.Namespace) -> int:
     expected = PolicySpec.from_spaces(
         observation_space, action_space, policy.hidden, policy.activation
     )
-    if (expected.obs_dim, expected.action_dim, expected.action_type) != (
-        policy.obs_dim,
-        policy.action_dim,
-        policy.action_type,
-    ):
-        raise UserError(
-            f"{args.run_dir}: the policies take {policy.obs_dim} observations and give "
-            f"{policy.action_dim} {policy.action_type} actions; {record.env_id} "
-            f"has {expected.obs_dim} and {expected.action_dim} {expected.action_type}"
-        )
+    try:
+        policy.check_fits(expected, record.env_id)
+    except UserError as error:
+        raise UserError(f"{args.run_dir}: {error}") from None
     workers, note = cap_workers(args.workers, "--workers")
     check_memory(
         RunSpec(

@@ -75,18 +75,8 @@ class EvaluationSettings:
         )
         if self.policy is None:
             return built
-        given = self.policy
-        if (given.obs_dim, given.action_type, given.action_dim) != (
-            built.obs_dim,
-            built.action_type,
-            built.action_dim,
-        ):
-            raise UserError(
-                f"the policies take {given.obs_dim} observations and give {given.action_dim} "
-                f"{given.action_type} actions; {self.env_id} has {built.obs_dim} and "
-                f"{built.action_dim} {built.action_type}"
-            )
-        return given
+        self.policy.check_fits(built, self.env_id)
+        return self.policy
 
 
 Engine = Callable[[EvaluationSettings, np.ndarray, int], Evaluation]

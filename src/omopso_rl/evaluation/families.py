@@ -128,25 +128,36 @@ class Reacher(Family):
         return before, np.zeros(len(before), dtype=bool)
 
 
-class Hopper(Family):
-    """mo-hopper-v5 (and its 2-objective variant)."""
+class Upright(Family):
+    """A planar walker healthy while its height and angle (``qpos[1]``, ``qpos[2]``) lie in
+    the environment's ranges; it observes ``qpos[1:]`` and the clipped ``qvel``."""
 
     def observe(self, f):
         return np.concatenate([f["qpos"][:, 1:], np.clip(f["qvel"], -10, 10)], axis=1)
 
-    def healthy(self, f):
-        env, qpos = self.env, f["qpos"]
-        state = np.concatenate([qpos, f["qvel"]], axis=1)[:, 2:]
-        (min_state, max_state), (min_z, max_z) = env._healthy_state_range, env._healthy_z_range
-        min_angle, max_angle = env._healthy_angle_range
+    def upright(self, qpos: np.ndarray) -> np.ndarray:
+        """The rows whose height and angle lie in their ranges."""
+        min_z, max_z, min_angle, max_angle = self.upright_parameters()
         z, angle = qpos[:, 1], qpos[:, 2]
-        return (
-            np.all((min_state < state) & (state < max_state), axis=1)
-            & (min_z < z)
-            & (z < max_z)
-            & (min_angle < angle)
-            & (angle < max_angle)
+        return (min_z < z) & (z < max_z) & (min_angle < angle) & (angle < max_angle)
+
+    def upright_parameters(self) -> tuple[float, float, float, float]:
+        """The kernels' ``min_z, max_z, min_angle, max_angle``."""
+        (min_z, max_z), (min_angle, max_angle) = (
+            self.env._healthy_z_range,
+            self.env._healthy_angle_range,
         )
+        return float(min_z), float(max_z), float(min_angle), float(max_angle)
+
+
+class Hopper(Upright):
+    """mo-hopper-v5 (and its 2-objective variant)."""
+
+    def healthy(self, f):
+        qpos = f["qpos"]
+        state = np.concatenate([qpos, f["qvel"]], axis=1)[:, 2:]
+        min_state, max_state = self.env._healthy_state_range
+        return np.all((min_state < state) & (state < max_state), axis=1) & self.upright(qpos)
 
     def reward(self, f, before, actions):
         env, qpos = self.env, f["qpos"]
@@ -169,36 +180,27 @@ class Hopper(Family):
 
     def kernel_parameters(self):
         env = self.env
-        (min_state, max_state), (min_z, max_z) = env._healthy_state_range, env._healthy_z_range
-        min_angle, max_angle = env._healthy_angle_range
+        min_state, max_state = env._healthy_state_range
         return (
             float(self.dt),
             float(env._ctrl_cost_weight),
             float(self.init_qpos[1]),
             float(min_state),
             float(max_state),
-            float(min_z),
-            float(max_z),
-            float(min_angle),
-            float(max_angle),
+            *self.upright_parameters(),
             float(env._healthy_reward),
             bool(env._terminate_when_unhealthy),
             bool(env._cost_objective),
         )
 
 
-class Walker2d(Family):
+class Walker2d(Upright):
     """mo-walker2d-v5."""
-
-    def observe(self, f):
-        return np.concatenate([f["qpos"][:, 1:], np.clip(f["qvel"], -10, 10)], axis=1)
 
     def reward(self, f, before, actions):
         env, qpos = self.env, f["qpos"]
         x_velocity = (qpos[:, 0] - before) / self.dt
-        (min_z, max_z), (min_angle, max_angle) = env._healthy_z_range, env._healthy_angle_range
-        z, angle = qpos[:, 1], qpos[:, 2]
-        healthy = (min_z < z) & (z < max_z) & (min_angle < angle) & (angle < max_angle)
+        healthy = self.upright(qpos)
         vec = np.stack([x_velocity, self.control_cost_ratio(actions)], axis=1).astype(np.float32)
         vec += (healthy * env._healthy_reward)[:, None]
         return vec, ~healthy & env._terminate_when_unhealthy
@@ -207,14 +209,10 @@ class Walker2d(Family):
 
     def kernel_parameters(self):
         env = self.env
-        (min_z, max_z), (min_angle, max_angle) = env._healthy_z_range, env._healthy_angle_range
         return (
             float(self.dt),
             float(env._ctrl_cost_weight),
-            float(min_z),
-            float(max_z),
-            float(min_angle),
-            float(max_angle),
+            *self.upright_parameters(),
             float(env._healthy_reward),
             bool(env._terminate_when_unhealthy),
         )
