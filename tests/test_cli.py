@@ -1,5 +1,6 @@
 """The real program on tiny budgets, and its answers to bad input."""
 
+import argparse
 import csv
 import json
 import subprocess
@@ -8,6 +9,7 @@ import sys
 import numpy as np
 import pytest
 
+from omopso_rl.cli import build_parser
 from omopso_rl.runfolder import load_run
 
 
@@ -98,3 +100,34 @@ def test_bad_input_gives_one_line_and_non_zero_exit(tmp_path, args, message):
     assert "Traceback" not in result.stderr
     assert len(result.stderr.strip().splitlines()) <= 2  # argparse adds a usage line
     assert not (tmp_path / "x").exists()
+
+
+def _help(parser, command):
+    action = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    return action.choices[command].format_help()
+
+
+def test_a_command_line_builds_only_its_sub_command_with_the_same_options():
+    everything = build_parser()
+    names = [a for a in everything._actions if isinstance(a, argparse._SubParsersAction)][0]
+    for command in names.choices:
+        alone = build_parser(command)
+        assert _help(alone, command) == _help(everything, command)
+        others = [name for name in names.choices if name != command]
+        # the others are there by name (the same choices in errors), without their options
+        assert all(_help(alone, name) != _help(everything, name) for name in others)
+
+
+@pytest.mark.slow  # three interpreters importing the package
+def test_a_sub_command_loads_only_what_it_runs():
+    probe = (
+        "import sys; from omopso_rl.cli import build_parser; build_parser({!r}); "
+        "print('omopso_rl.report' in sys.modules)"
+    )
+    loaded = {
+        command: subprocess.run(
+            [sys.executable, "-c", probe.format(command)], capture_output=True, text=True
+        ).stdout.strip()
+        for command in ("envs", "report", None)
+    }
+    assert loaded == {"envs": "False", "report": "True", None: "True"}
