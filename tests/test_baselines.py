@@ -17,7 +17,7 @@ from omopso_rl.runner import RunSpec, run
 
 def _available(name: str) -> bool:
     """Whether the factory of ``name`` can be imported (OMOPSO-RL may not be built yet)."""
-    module, attribute = ALGORITHMS[name][1].split(":")
+    module, attribute = str(ALGORITHMS[name].factory).split(":")
     try:
         return hasattr(importlib.import_module(module), attribute)
     except ImportError:

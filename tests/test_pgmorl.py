@@ -1,4 +1,4 @@
-"""PGMORL from morl-baselines: budget and schedule, its actors in our engines, a real run.
+"""PGMORL from morl-baselines: its actors in our engines, a real run (budget: test_pgmorl_budget.py).
 
 These tests need the optional extra (``make test`` installs it); without it they are skipped.
 """
@@ -34,48 +34,6 @@ def _spec(**changes) -> RunSpec:
     return replace(base, **changes)
 
 
-def test_budget_is_the_omopso_run_upper_bound():
-    spec = _spec(pop_size=20, generations=100, episodes=5)
-    assert pgmorl.budget(spec) == 20 * 101 * 5 * 1000
-    capped = _spec(pop_size=10, generations=9, episodes=2, max_episode_steps=200)
-    assert pgmorl.budget(capped) == 10 * 10 * 2 * 200
-    assert pgmorl.budget(replace(capped, algorithm_options={"total_steps": 1234})) == 1234
-
-
-def test_schedule_follows_the_rule_and_fits_the_budget():
-    # the paper's budget: the reference shape, generations added while they fit
-    big = _spec(pop_size=20, generations=100, episodes=5)
-    schedule = pgmorl.schedule_for(big)
-    assert (schedule.steps_per_iteration, schedule.warmup_iterations) == (2048, 80)
-    assert schedule.evolutionary_iterations == 20
-    assert schedule.total_steps(1000, 5) <= pgmorl.budget(big)
-    longer = replace(schedule, generations=schedule.generations + 1)
-    assert longer.total_steps(1000, 5) > pgmorl.budget(big)
-    # a smaller budget: shorter warm-up and generations in the 4:1 shape, two generations
-    small = _spec(pop_size=20, generations=19, episodes=5, max_episode_steps=500)
-    schedule = pgmorl.schedule_for(small)
-    assert schedule.steps_per_iteration == 2048 and schedule.generations == 2
-    assert schedule.warmup_iterations == schedule.iterations - 2 * schedule.evolutionary_iterations
-    assert 3 <= schedule.warmup_iterations / schedule.evolutionary_iterations <= 5
-    assert schedule.total_steps(500, 5) <= pgmorl.budget(small)
-    # tiny: shorter iterations
-    tiny = _spec(max_episode_steps=20, episodes=1, algorithm_options={"total_steps": 6000})
-    schedule = pgmorl.schedule_for(tiny)
-    assert schedule.iterations == 6 and 8 <= schedule.steps_per_iteration < 2048
-    assert schedule.total_steps(20, 1) <= 6000
-    with pytest.raises(UserError, match="too small"):
-        pgmorl.schedule_for(replace(tiny, algorithm_options={"total_steps": 500}))
-
-
-@pytest.mark.parametrize(
-    ("env_id", "message"),
-    [("mo-hopper-v5", "2-objective"), ("deep-sea-treasure-v0", "continuous")],
-)
-def test_unsupported_environments_are_refused(env_id, message):
-    with pytest.raises(UserError, match=message):
-        pgmorl.check(_spec(env_id=env_id))
-
-
 def test_a_study_refuses_an_environment_pgmorl_cannot_run(tmp_path):
     from omopso_rl.study import build_study
 
@@ -95,15 +53,6 @@ def test_a_study_refuses_an_environment_pgmorl_cannot_run(tmp_path):
         from omopso_rl.algorithms.registry import make_algorithm
 
         make_algorithm("pgmorl", 6, 2)
-
-
-def test_bad_options_are_refused():
-    with pytest.raises(UserError, match="unknown option"):
-        pgmorl.check(_spec(algorithm_options={"warmup": 3}))
-    with pytest.raises(UserError, match="given whole"):
-        pgmorl.check(_spec(algorithm_options={"generations": 3}))
-    with pytest.raises(UserError, match="population"):
-        pgmorl.check(_spec(algorithm_options={"population": 3}))
 
 
 def _actor(env, scale: float, seed: int):

@@ -24,7 +24,7 @@ FIGURE_FORMATS: tuple[str, ...] = ("png", "svg")
 SVG_HASH_SALT = "omopso-rl"
 
 # Display names of the algorithms, in the registry's order.
-ALGORITHM_NAMES: dict[str, str] = {name: entry[0] for name, entry in ALGORITHMS.items()}
+ALGORITHM_NAMES: dict[str, str] = {name: entry.display for name, entry in ALGORITHMS.items()}
 
 INDICATOR_LABELS: dict[str, str] = {
     "hv": "HV",

@@ -9,6 +9,11 @@ subset of the algorithm's own answer (``algorithm.opt``): the ε-archive for OMO
 non-dominated members of the current population for the pymoo MOEAs. After the search the
 final front's policies are re-evaluated on held-out episodes (:mod:`omopso_rl.heldout`).
 
+Every algorithm's search ends in a :class:`~omopso_rl.algorithms.adapter.SearchResult`: the
+population loop here (:func:`search`) and a foreign adapter's ``train`` (an algorithm that
+trains on its own, e.g. PGMORL) alike, each given the same :class:`RunContext`
+(:func:`context_of`); :func:`record` turns any of them into the run's record.
+
 ``env_id`` may also name one of pymoo's test problems (:mod:`omopso_rl.testproblems`): the
 run's candidates are then decision vectors, its front is in the problem's minimised objectives,
 and it has no held-out evaluation.
@@ -18,17 +23,18 @@ from __future__ import annotations
 
 import platform
 import time
-from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
+from functools import partial
 from importlib.metadata import PackageNotFoundError, version
 
 import numpy as np
 from pymoo.core.problem import Problem
 
-from .algorithms.registry import check_algorithm, check_settings, kind, make_algorithm, run_adapter
+from .algorithms.adapter import Progress, RunContext, SearchResult
+from .algorithms.registry import Entry, check_algorithm, check_settings, lookup, make_algorithm
 from .archive import non_dominated
 from .errors import UserError
-from .evaluation import DEFAULT_ENGINE
+from .evaluation import DEFAULT_ENGINE, EvaluationSettings
 from .heldout import DEFAULT_EPISODES, evaluate_held_out
 from .pairing import avoided_calls, evaluation_basis, initial_population, pairing_entry, start_from
 from .problem import check_bounds, make_problem
@@ -93,7 +99,7 @@ class RunSpec:
 
         self.check()
         if is_test_problem(self.env_id):  # no environment, no network, no episodes
-            if kind(self.algorithm) == "run":
+            if lookup(self.algorithm).trains_on_its_own:
                 raise UserError(
                     f"{self.algorithm} trains on environments; a test problem needs a pymoo "
                     "Algorithm"
@@ -151,7 +157,6 @@ def front_of(F: np.ndarray, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return F[keep], X[keep]
 
 
-Progress = Callable[[dict], None]
 # RunSpec settings that a run on a test problem does not use (left out of its config.json).
 NOT_FOR_TEST_PROBLEMS = (
     "episodes",
@@ -184,24 +189,58 @@ def build_problem(spec: RunSpec) -> Problem:
     )
 
 
-def run(spec: RunSpec, progress: Progress | None = None) -> RunRecord:
-    """Run ``spec`` and return its record (final front, policies, history).
+def context_of(spec: RunSpec, progress: Progress | None = None) -> RunContext:
+    """What the run layer decides for the search of ``spec``: the engine's settings, the seed
+    of its evaluation calls (the trial seed's in a paired study) and the trial's population."""
+    evaluation = None
+    if not is_test_problem(spec.env_id):
+        evaluation = EvaluationSettings(
+            env_id=spec.env_id,
+            episodes=spec.episodes,
+            hidden=tuple(int(h) for h in spec.hidden),
+            activation=spec.activation,
+            max_episode_steps=spec.max_episode_steps,
+            gamma=spec.gamma,
+            engine=spec.engine or DEFAULT_ENGINE,
+            workers=spec.workers,
+        )
+    shared = None
+    if spec.trial_seed is not None:
+        shared = partial(initial_population, spec.trial_seed, spec.pop_size)
+    return RunContext(
+        evaluation=evaluation,
+        evaluation_seed=evaluation_seed(evaluation_basis(spec)),
+        initial_population=shared,
+        progress=progress,
+    )
 
-    A pymoo Algorithm is stepped here generation by generation; an algorithm that trains on
-    its own (registry kind ``"run"``) is handed the whole run by its adapter.
+
+def run(spec: RunSpec, progress: Progress | None = None) -> RunRecord:
+    """Run ``spec`` and return its record (final front, policies, history, held-out returns).
+
+    A pymoo Algorithm is stepped here generation by generation (:func:`search`); an algorithm
+    that trains on its own is handed the whole search by its adapter. :func:`record` makes
+    the record of either.
     """
     spec.check()
-    if kind(spec.algorithm) == "run":
-        return run_adapter(spec.algorithm)(spec, progress)
+    entry = lookup(spec.algorithm)
+    context = context_of(spec, progress)
+    if entry.trains_on_its_own:
+        result = entry.load_adapter().train(spec, context)
+    else:
+        result = search(spec, entry, context)
+    return record(spec, result)
+
+
+def search(spec: RunSpec, entry: Entry, context: RunContext) -> SearchResult:
+    """The pymoo Algorithm of ``entry`` stepped by ``next()`` on the problem of ``spec``."""
     problem = build_problem(spec)
     # Records hold maximised returns for environments, minimised objectives for test problems.
     minimise = isinstance(problem, TestProblem)
     sign = 1.0 if minimise else -1.0
-    algorithm = make_algorithm(
-        spec.algorithm, spec.pop_size, problem.n_obj, dict(spec.algorithm_options)
-    )
-    shared = spec.trial_seed is not None and start_from(
-        algorithm, initial_population(spec.trial_seed, spec.pop_size, problem.xl, problem.xu)
+    algorithm = entry.build(spec.pop_size, problem.n_obj, dict(spec.algorithm_options))
+    shared = context.initial_population is not None and start_from(
+        algorithm, context.initial_population(problem.xl, problem.xu)
     )
     algorithm.setup(
         problem,
@@ -228,26 +267,46 @@ def run(spec: RunSpec, progress: Progress | None = None) -> RunRecord:
         for name in HISTORY_COLUMNS:
             history[name].append(row[name])
         history_fronts[generation] = sign * F
-        if progress is not None:
-            progress(row)
+        if context.progress is not None:
+            context.progress(row)
         generation += 1
-    engine = spec.engine or DEFAULT_ENGINE
+    return SearchResult(
+        objective_names=problem.objective_names,
+        front=sign * F,
+        weights=X,
+        policy=problem.policy_spec,
+        history={k: np.asarray(v) for k, v in history.items()},
+        history_fronts=history_fronts,
+        evaluation=None if minimise else problem.settings,
+        evaluation_calls=problem.n_calls,
+        shared_population=shared,
+        warnings=run_warnings(problem.counts()),
+    )
+
+
+def record(spec: RunSpec, result: SearchResult) -> RunRecord:
+    """The record of ``spec`` from its search's ``result`` (any algorithm's): config.json
+    and, on an environment, the held-out evaluation of the final policies."""
+    minimise = result.policy is None  # a test problem: decision vectors, minimised objectives
     config = {
         **asdict(spec),
-        "engine": engine,
+        "engine": spec.engine or DEFAULT_ENGINE,
+        # the job's settings, as for every job of a study; policies trained elsewhere have
+        # their own architecture, in "policy"
         "hidden": list(spec.hidden),
         "bounds": list(spec.bounds),
-        "objective_names": problem.objective_names,
-        "n_var": problem.n_var,
-        "policy": None if minimise else problem.policy_spec.to_dict(),
-        "versions": package_versions(),
-        "warnings": run_warnings(problem.counts()),
-        "evaluation_calls": problem.n_calls,
+        "objective_names": result.objective_names,
+        "n_var": result.n_var,
+        "policy": None if result.policy is None else result.policy.to_dict(),
+        **result.entries,
+        "versions": {**package_versions(), **result.versions},
+        **({} if result.warnings is None else {"warnings": result.warnings}),
+        "evaluation_calls": result.evaluation_calls,
     }
     del config["held_out_episodes"]  # the "held_out" entry records it
     del config["trial_seed"]  # the "paired" entry records it
     if spec.trial_seed is not None:
-        config["paired"] = pairing_entry(spec, shared, problem.n_calls)
+        config["paired"] = pairing_entry(spec, result.shared_population, result.evaluation_calls)
         if minimise:  # a test problem has no episodes
             config["paired"] = {
                 k: config["paired"][k] for k in ("trial_seed", "initial_population")
@@ -257,24 +316,24 @@ def run(spec: RunSpec, progress: Progress | None = None) -> RunRecord:
             config.pop(key, None)
         config["objective_sense"] = "minimise"
     held_out = None
-    if spec.held_out_episodes and not minimise:
-        result = evaluate_held_out(
-            problem.settings,
-            X,
+    if spec.held_out_episodes and result.evaluation is not None:
+        evaluated = evaluate_held_out(
+            result.evaluation,
+            result.weights,
             run_seed=evaluation_basis(spec),
-            training_calls=problem.n_calls,
+            training_calls=result.evaluation_calls,
             episodes=spec.held_out_episodes,
-            avoid_calls=avoided_calls(spec, problem.n_calls),
+            avoid_calls=avoided_calls(spec, result.evaluation_calls),
         )
-        config = place_held_out(config, result.info)
-        held_out = result.returns
+        config = place_held_out(config, evaluated.info)
+        held_out = evaluated.returns
     return RunRecord(
         config=config,
-        objective_names=problem.objective_names,
-        front=sign * F,
-        weights=X,
-        policy=problem.policy_spec,
-        history={k: np.asarray(v) for k, v in history.items()},
-        history_fronts=history_fronts,
+        objective_names=result.objective_names,
+        front=result.front,
+        weights=result.weights,
+        policy=result.policy,
+        history=result.history,
+        history_fronts=result.history_fronts,
         held_out=held_out,
     )

@@ -5,34 +5,107 @@ from __future__ import annotations
 import inspect
 import re
 from collections.abc import Callable
+from dataclasses import dataclass
 from importlib import import_module
 from importlib.metadata import entry_points
+from typing import Any, cast
 
 from pymoo.core.algorithm import Algorithm
 
+from ..envs import describe
 from ..errors import UserError
+from .adapter import Adapter
+from .options import check_options as _check_options
 
-# name -> (display name, "module:factory"[, kind]). The kind is "population" when left out:
-# the factory takes (pop_size, n_obj, **options) and returns a pymoo Algorithm that the
-# runner steps generation by generation. Kind "run": an adapter of an algorithm that trains
-# on its own; "module:run" takes (RunSpec, progress) and returns a RunRecord, and the module
-# has ``check(RunSpec)``, which refuses what it cannot run before a study starts. The order
-# is the order of tables and figures (new entries go last, so that existing figures keep their
-# colours).
-ALGORITHMS: dict[str, tuple[str, ...]] = {
-    "omopso": ("OMOPSO-RL", "omopso_rl.algorithms.registry:make_omopso"),
-    "omopso-plus": ("OMOPSO-RL+", "omopso_rl.algorithms.registry:make_omopso_plus"),
-    "nsga2": ("NSGA-II", "omopso_rl.algorithms.baselines:make_nsga2"),
-    "nsga3": ("NSGA-III", "omopso_rl.algorithms.baselines:make_nsga3"),
-    "moead": ("MOEA/D", "omopso_rl.algorithms.baselines:make_moead"),
-    "smsemoa": ("SMS-EMOA", "omopso_rl.algorithms.baselines:make_smsemoa"),
-    "pgmorl": ("PGMORL", "omopso_rl.algorithms.pgmorl:run", "run"),
-    "mopso-cd": ("MOPSO-CD", "omopso_rl.algorithms.swarms:make_mopso_cd"),
-    "cmopso": ("CMOPSO", "omopso_rl.algorithms.swarms:make_cmopso"),
-    "spea2": ("SPEA2", "omopso_rl.algorithms.baselines:make_spea2"),
-    "agemoea2": ("AGE-MOEA-II", "omopso_rl.algorithms.baselines:make_agemoea2"),
-    "como-cmaes": ("COMO-CMA-ES", "omopso_rl.algorithms.cmaes:make_como_cmaes"),
-    "cmaes-ws": ("CMA-ES-WS", "omopso_rl.algorithms.cmaes:make_cmaes_ws"),
+
+@dataclass(frozen=True)
+class Entry:
+    """One algorithm: a pymoo Algorithm built by a factory, or a foreign adapter.
+
+    ``factory`` names ``factory(pop_size, n_obj, **options) -> pymoo Algorithm`` as
+    ``"module:factory"`` (an algorithm outside the table: its name, resolved by
+    :func:`resolve_factory`); the run layer steps that Algorithm generation by generation.
+    ``adapter`` names the module of an algorithm that trains on its own
+    (:class:`~omopso_rl.algorithms.adapter.Adapter`: ``check(spec)`` and
+    ``train(spec, context) -> SearchResult``). Exactly one of the two is given.
+    """
+
+    name: str  # the name of --algorithm, studies and run folders
+    display: str  # the name in tables and figures
+    factory: str | None = None
+    adapter: str | None = None
+
+    def __post_init__(self) -> None:
+        if (self.factory is None) == (self.adapter is None):
+            raise ValueError(f"algorithm {self.name!r}: give exactly one of factory and adapter")
+
+    @property
+    def folder(self) -> str:
+        """The name as one folder name (:func:`folder_name`)."""
+        return folder_name(self.name)
+
+    @property
+    def trains_on_its_own(self) -> bool:
+        """Whether a foreign adapter runs the whole search (no equal evaluation budget)."""
+        return self.adapter is not None
+
+    def load_adapter(self) -> Adapter:
+        """The adapter's module; a UserError for a pymoo Algorithm."""
+        if self.adapter is None:
+            raise UserError(
+                f"algorithm {self.name!r} is a pymoo Algorithm, not a whole-run adapter"
+            )
+        return cast(Adapter, import_module(self.adapter))
+
+    def build(self, pop_size: int, n_obj: int, options: dict | None = None) -> Algorithm:
+        """A fresh pymoo Algorithm with population ``pop_size`` for ``n_obj`` objectives."""
+        if self.factory is None:
+            raise UserError(f"algorithm {self.name!r} trains on its own; it is no pymoo Algorithm")
+        factory = resolve_factory(self.factory)
+        options = dict(options or {})
+        if not _takes_any_keyword(factory):  # its keyword parameters are its options
+            check_options(self.name, factory, options, exclude=_POSITIONAL)
+        try:
+            algorithm = factory(pop_size, n_obj, **options)
+        except TypeError as error:
+            raise UserError(f"bad option for algorithm {self.name!r}: {error}") from None
+        if not isinstance(algorithm, Algorithm):
+            raise UserError(
+                f"algorithm {self.name!r}: its factory returned {type(algorithm).__name__}, "
+                "not a pymoo Algorithm"
+            )
+        return algorithm
+
+    def check(self, spec: Any) -> None:
+        """Raise a one-line UserError if this algorithm cannot run ``spec`` (a RunSpec on an
+        environment): an adapter checks it, a pymoo Algorithm is built for it."""
+        if self.adapter is not None:
+            self.load_adapter().check(spec)
+        else:
+            self.build(spec.pop_size, describe(spec.env_id)[2], dict(spec.algorithm_options))
+
+
+# The order is the order of tables and figures (new entries go last, so that existing figures
+# keep their colours).
+ALGORITHMS: dict[str, Entry] = {
+    entry.name: entry
+    for entry in (
+        Entry("omopso", "OMOPSO-RL", factory="omopso_rl.algorithms.registry:make_omopso"),
+        Entry(
+            "omopso-plus", "OMOPSO-RL+", factory="omopso_rl.algorithms.registry:make_omopso_plus"
+        ),
+        Entry("nsga2", "NSGA-II", factory="omopso_rl.algorithms.baselines:make_nsga2"),
+        Entry("nsga3", "NSGA-III", factory="omopso_rl.algorithms.baselines:make_nsga3"),
+        Entry("moead", "MOEA/D", factory="omopso_rl.algorithms.baselines:make_moead"),
+        Entry("smsemoa", "SMS-EMOA", factory="omopso_rl.algorithms.baselines:make_smsemoa"),
+        Entry("pgmorl", "PGMORL", adapter="omopso_rl.algorithms.pgmorl"),
+        Entry("mopso-cd", "MOPSO-CD", factory="omopso_rl.algorithms.swarms:make_mopso_cd"),
+        Entry("cmopso", "CMOPSO", factory="omopso_rl.algorithms.swarms:make_cmopso"),
+        Entry("spea2", "SPEA2", factory="omopso_rl.algorithms.baselines:make_spea2"),
+        Entry("agemoea2", "AGE-MOEA-II", factory="omopso_rl.algorithms.baselines:make_agemoea2"),
+        Entry("como-cmaes", "COMO-CMA-ES", factory="omopso_rl.algorithms.cmaes:make_como_cmaes"),
+        Entry("cmaes-ws", "CMA-ES-WS", factory="omopso_rl.algorithms.cmaes:make_cmaes_ws"),
+    )
 }
 
 # Algorithms outside this table (docs/extending.md): ``package.module:factory``, resolved by
@@ -67,9 +140,7 @@ def make_omopso_plus(pop_size: int, n_obj: int, **options) -> Algorithm:
 def check_options(name: str, function: Callable, options: dict, exclude=()) -> dict:
     """``options`` if each is a named parameter of ``function`` with a value of its annotated
     type and range (:mod:`omopso_rl.algorithms.options`); else a one-line UserError."""
-    from .options import check_options as check
-
-    return check(name, function, options, exclude)
+    return _check_options(name, function, options, exclude)
 
 
 def _takes_any_keyword(function: Callable) -> bool:
@@ -78,7 +149,7 @@ def _takes_any_keyword(function: Callable) -> bool:
 
 def display_name(name: str) -> str:
     """The name used in tables and figures (e.g. ``NSGA-II``); any other name as it is."""
-    return ALGORITHMS[name][0] if name in ALGORITHMS else name
+    return ALGORITHMS[name].display if name in ALGORITHMS else name
 
 
 def folder_name(name: str) -> str:
@@ -139,61 +210,29 @@ def check_algorithm(name: str) -> None:
         resolve_factory(name)
 
 
-def kind(name: str) -> str:
-    """``"population"`` (a pymoo Algorithm) or ``"run"`` (an adapter that trains on its own)."""
+def lookup(name: str) -> Entry:
+    """The entry of algorithm ``name``: a registered one, or one outside the table (a factory
+    path or an installed package's name, shown by its name); a one-line UserError if none."""
     check_algorithm(name)
-    if name not in ALGORITHMS:
-        return "population"
-    entry = ALGORITHMS[name]
-    return entry[2] if len(entry) > 2 else "population"
+    return ALGORITHMS[name] if name in ALGORITHMS else Entry(name, name, factory=name)
+
+
+def kind(name: str) -> str:
+    """``"population"`` (a pymoo Algorithm) or ``"run"`` (an adapter that trains on its own),
+    for callers that name it; :attr:`Entry.trains_on_its_own` says the same."""
+    return "run" if lookup(name).trains_on_its_own else "population"
 
 
 def population_algorithms() -> list[str]:
     """The names of the pymoo Algorithms (those with equal evaluation budgets)."""
-    return [name for name in ALGORITHMS if kind(name) == "population"]
-
-
-def _factory(name: str) -> Callable:
-    if name not in ALGORITHMS:
-        return resolve_factory(name)
-    module, attribute = ALGORITHMS[name][1].split(":")
-    return getattr(import_module(module), attribute)
-
-
-def run_adapter(name: str) -> Callable:
-    """The ``run(spec, progress)`` of an algorithm of kind ``"run"``."""
-    if kind(name) != "run":
-        raise UserError(f"algorithm {name!r} is a pymoo Algorithm, not a whole-run adapter")
-    return _factory(name)
+    return [name for name, entry in ALGORITHMS.items() if not entry.trains_on_its_own]
 
 
 def check_settings(name: str, spec) -> None:
     """Raise a one-line UserError if algorithm ``name`` cannot run ``spec`` (a RunSpec)."""
-    if kind(name) == "run":
-        module = ALGORITHMS[name][1].split(":")[0]
-        import_module(module).check(spec)
-    else:
-        from ..envs import describe
-
-        n_obj = describe(spec.env_id)[2]
-        make_algorithm(name, spec.pop_size, n_obj, dict(spec.algorithm_options))
+    lookup(name).check(spec)
 
 
 def make_algorithm(name: str, pop_size: int, n_obj: int, options: dict | None = None) -> Algorithm:
     """A fresh pymoo Algorithm ``name`` with population ``pop_size`` for ``n_obj`` objectives."""
-    if kind(name) != "population":
-        raise UserError(f"algorithm {name!r} trains on its own; it is no pymoo Algorithm")
-    factory = _factory(name)
-    options = dict(options or {})
-    if not _takes_any_keyword(factory):  # its keyword parameters are its options
-        check_options(name, factory, options, exclude=_POSITIONAL)
-    try:
-        algorithm = factory(pop_size, n_obj, **options)
-    except TypeError as error:
-        raise UserError(f"bad option for algorithm {name!r}: {error}") from None
-    if not isinstance(algorithm, Algorithm):
-        raise UserError(
-            f"algorithm {name!r}: its factory returned {type(algorithm).__name__}, not a pymoo "
-            "Algorithm"
-        )
-    return algorithm
+    return lookup(name).build(pop_size, n_obj, options)
