@@ -32,7 +32,7 @@ COMMAND = ["omopso-rl", "report", "STUDY", "--reference", "moead"]
 @pytest.fixture(scope="module")
 def page_report(tmp_path_factory):
     root = tmp_path_factory.mktemp("study")
-    jobs.open_folder(root, IDENTITY, "study.json", extra={"source": "studies/tiny.toml"})
+    jobs.open_folder(root, IDENTITY, "study.json", source="studies/tiny.toml")
     rows = []
     for env in ENVIRONMENTS:
         for algorithm in RADIUS:

@@ -26,6 +26,7 @@ import pytest
 from cli_checks import cli, one_line
 from serial_executor import SerialExecutor
 
+from omopso_rl import executors
 from omopso_rl import study as study_module
 from omopso_rl.errors import UserError
 from omopso_rl.executors import JobFailure, LocalExecutor
@@ -315,7 +316,7 @@ def test_a_study_that_cannot_write_a_run_stops_with_one_line_and_resumes(
         return real_savez(path, *args, **kwargs)
 
     monkeypatch.setattr("omopso_rl.runfolder.np.savez", full_disk)
-    monkeypatch.setattr(study_module, "make_executor", lambda *a, **k: SerialExecutor())
+    monkeypatch.setattr(executors, "make_executor", lambda *a, **k: SerialExecutor())
     code, _, err = cli(capsys, "study", source, "--out", out, "--quiet")
     assert_one_line_error(code, err, "cannot write", "No space left on device")
     assert len(_runs(out)) == 1  # the first run, whole; the second nowhere, not even partly
@@ -532,12 +533,13 @@ def test_study_workers_are_capped_to_cores_jobs_and_memory(tmp_path, capsys, mon
     from omopso_rl import resources
 
     study = load_study(write_study(tmp_path), {"workers": 2000})
-    assert study_module.study_workers(study, 3) == min(resources.usable_cores(), 3)
+    execution = executors.Execution(study.executor, study.workers, study.address)
+    per_job = study_module.job_memory(study)
+    assert execution.workers_for(3, lambda: per_job) == min(resources.usable_cores(), 3)
     assert "capped" in capsys.readouterr().err
     monkeypatch.setattr(resources, "usable_cores", lambda: 64)
-    per_job = study_module.job_memory(study)
     monkeypatch.setattr(resources, "available_memory", lambda: 5 * per_job + 1)
-    assert study_module.study_workers(study, 100) == 5
+    assert execution.workers_for(100, lambda: per_job) == 5
     assert "as fit in memory" in capsys.readouterr().err
 
 

@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 from serial_executor import SerialExecutor
 
+from omopso_rl import executors, jobs
 from omopso_rl import study as study_module
 from omopso_rl.cli import main
 from omopso_rl.errors import UserError
@@ -266,15 +267,15 @@ def test_run_folders_budgets_and_a_finished_study(reference, tmp_path, capsys):
 def test_a_failing_job_is_reported_and_the_others_finish(tmp_path, monkeypatch, capsys):
     source = write_study(tmp_path)
     out = tmp_path / "out"
-    real_run = study_module.run_spec
+    real_run = jobs.run_spec
 
     def flaky(spec, **keywords):
         if spec.algorithm == "moead" and spec.trial == 1:
             raise RuntimeError("simulated crash\nsecond line")
         return real_run(spec, **keywords)
 
-    monkeypatch.setattr(study_module, "run_spec", flaky)
-    monkeypatch.setattr(study_module, "make_executor", lambda *a, **k: SerialExecutor())
+    monkeypatch.setattr(jobs, "run_spec", flaky)
+    monkeypatch.setattr(executors, "make_executor", lambda *a, **k: SerialExecutor())
     code = main(["study", str(source), "--out", str(out), "--quiet"])
     assert code == 1
     failures = json.loads((out / "failures.json").read_text())
@@ -283,9 +284,9 @@ def test_a_failing_job_is_reported_and_the_others_finish(tmp_path, monkeypatch, 
     assert "simulated crash" in capsys.readouterr().err
     assert len(list((out / "runs").glob("*/*/trial_*"))) == 3
     # fixed: the same command runs only the failed job, and the failure report goes away
-    monkeypatch.setattr(study_module, "run_spec", real_run)
+    monkeypatch.setattr(jobs, "run_spec", real_run)
     executor = SerialExecutor()
-    monkeypatch.setattr(study_module, "make_executor", lambda *a, **k: executor)
+    monkeypatch.setattr(executors, "make_executor", lambda *a, **k: executor)
     assert main(["study", str(source), "--out", str(out), "--quiet"]) == 0
     assert executor.calls == 1
     assert not (out / "failures.json").exists()

@@ -1,10 +1,13 @@
-"""A folder of jobs, each one whole run: resumable, checked against its identity, never mixed.
+"""The job service: a folder of jobs, each one whole run, resumable, checked, never mixed.
 
-Any command that runs many runs as jobs (``study``; a sensitivity analysis is another) uses
-this module for its folder ``<out>``:
+Any command that runs many runs as jobs (``study``, ``sensitivity``) hands this module its
+folder ``<out>``, what kind of folder it is (a :class:`FolderKind`) and, once the folder is
+locked, a :class:`JobSet` (its jobs, the run of each, where they run); :func:`run_folder` does
+the rest and returns one :class:`JobsResult`. The folder holds
 
-- an identity file (e.g. ``study.json``): the settings that decide every result, as a dict; a
-  folder started with another identity is refused, never mixed;
+- an identity file (e.g. ``study.json``): the settings that decide every result, as a dict,
+  with the source file's path and SHA-256 beside it; a folder started with another identity is
+  refused, never mixed;
 - ``runs/.../``: one run folder per finished job (docs/run-folder.md), written as the job ends;
 - ``budgets.csv``: evaluations, episodes and environment steps of every finished run;
 - ``failures.json``: the jobs that failed in the last invocation, with their errors;
@@ -13,33 +16,38 @@ this module for its folder ``<out>``:
 One process at a time: :class:`~omopso_rl.locks.FolderLock` takes ``.lock`` with ``flock``
 (atomic, and released by the kernel when its process ends, however it ends), so a second
 process is refused with one line naming the first, and a lock left by a process that is gone
-is simply taken over.
+is simply taken over (said in one line).
 
 A job is any object with a ``label`` (for messages), a ``seed`` and a ``folder(out)``; it is a
 dataclass, so that ``failures.json`` can list its fields. Its run is a
-:class:`~omopso_rl.runner.RunSpec`. Starting the same jobs again runs only those without a
-run folder.
+:class:`~omopso_rl.runner.RunSpec`. Of the run layer this module uses only its public entry
+points: run a spec (:func:`~omopso_rl.runner.run`), write, load and tell a half-written run
+folder (:mod:`~omopso_rl.runfolder`), write files atomically (:mod:`~omopso_rl.outputs`).
+Starting the same jobs again runs only those without a run folder.
 """
 
 from __future__ import annotations
 
 import csv
+import hashlib
+import io
 import json
 import shutil
+import sys
 import time
 import traceback
 from collections.abc import Callable, Iterable, Sequence
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Any, ClassVar, Protocol, TypeVar
+from typing import Any, ClassVar, Generic, Protocol, TypeVar
 
 from .errors import UserError
-from .executors import JobFailure, report_progress
-from .locks import LOCK_FILE, FolderLock  # noqa: F401 (callers use jobs.FolderLock)
-from .outputs import writing
+from .executors import Execution, JobFailure, report_progress
+from .locks import LOCK_FILE, FolderLock
+from .outputs import OutputKind, check_output, write_text_atomic, writing
 from .progress import JobsProgress
 from .runfolder import RunRecord, is_partial, load_run, write_run
-from .runner import RunSpec
+from .runner import RunSpec, package_versions
 from .runner import run as run_spec
 
 FAILURES_FILE = "failures.json"
@@ -71,8 +79,6 @@ JobT = TypeVar("JobT", bound=Job)  # one kind of job (a study's, a sensitivity a
 
 def write_json(path: Path, data) -> None:
     """Write JSON atomically (a reader sees the old file or the new one); strict JSON."""
-    from .outputs import write_text_atomic
-
     write_text_atomic(path, json.dumps(data, indent=2, allow_nan=False) + "\n")
 
 
@@ -99,17 +105,26 @@ def stored_identity(out: Path, marker: str) -> dict | None:
     return identity
 
 
+def source_identity(source: str | None) -> dict:
+    """The file a folder was started from: its path and the SHA-256 of its bytes (None when
+    there is no such file, or it is empty)."""
+    text = Path(source).read_bytes() if source and Path(source).is_file() else b""
+    return {"source": source, "source_sha256": hashlib.sha256(text).hexdigest() if text else None}
+
+
 def open_folder(
     out: Path,
     identity: dict,
     marker: str,
     kind: str = "study",
-    extra: dict | None = None,
+    *,
+    source: str | None = None,
     growable: frozenset[str] = frozenset(),
 ) -> None:
     """Create ``out`` holding ``identity`` in ``marker``, or check that it holds that identity.
 
-    ``extra`` is stored beside the identity, for information (it never decides a match).
+    A new folder stores the path and hash of the file it was started from, ``source``
+    (:func:`source_identity`), beside the identity, for information (never for a match).
     A setting in ``growable`` (a count, such as a study's trials) may be larger than the stored
     one: the folder's identity then takes the new value, and what it holds stays valid.
     """
@@ -141,14 +156,12 @@ def open_folder(
         return
     if any(p.name != LOCK_FILE for p in out.iterdir()):
         raise UserError(f"{out} is not empty and holds no {marker}; choose another --out")
-    from .runner import package_versions
-
     write_json(
         out / marker,
         {
             "format": FORMAT_VERSION,
             "identity": identity,
-            **(extra or {}),
+            **source_identity(source),
             "created": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
             "versions": package_versions(),
         },
@@ -238,10 +251,6 @@ def budgets(jobs: Iterable[JobT], out: Path, key: Callable[[JobT], dict]) -> lis
 
 def write_budgets(rows: list[dict], out: Path, columns: Sequence[str]) -> Path:
     """Write ``rows`` as ``out/budgets.csv``, atomically."""
-    import io
-
-    from .outputs import write_text_atomic
-
     stream = io.StringIO(newline="")
     writer = csv.DictWriter(stream, fieldnames=list(columns))
     writer.writeheader()
@@ -267,28 +276,6 @@ def write_failures(failures: Iterable[tuple[Job, JobFailure]], out: Path) -> Non
 
 # --------------------------------------------------------------------------------------------
 # Running
-
-
-def capped_workers(workers: int | None, pending: int, per_job: int) -> int:
-    """Parallel jobs on this machine: ``workers`` (None: all cores), but no more than its
-    cores, the ``pending`` jobs and the jobs of ``per_job`` bytes that fit in memory (said
-    in one line when capped)."""
-    import sys
-
-    from .resources import cap_workers, fitting_workers, format_bytes
-
-    workers, note = cap_workers(workers, "workers")
-    workers = min(workers, pending)
-    fitting = fitting_workers(per_job, workers)
-    if fitting < workers:
-        note = (
-            f"workers: {workers} capped to {fitting}, as many jobs of about "
-            f"{format_bytes(per_job)} as fit in memory"
-        )
-        workers = fitting
-    if note:
-        print(f"omopso-rl: note: {note}", file=sys.stderr)
-    return workers
 
 
 def execute(item: tuple[Job, RunSpec]) -> RunRecord:
@@ -319,12 +306,16 @@ def _write_outcome(
 
 @dataclass
 class JobsResult:
-    """What one invocation did."""
+    """What one invocation did: its jobs, those done before, those done now, those that
+    failed; the budgets of every finished run, and what the command made of the runs once
+    all were done (a sensitivity analysis's ``summary.json``; None otherwise)."""
 
     total: int
     already_done: int
     completed: list
     failures: list[tuple[Any, JobFailure]]
+    budgets: list[dict] = field(default_factory=list)
+    summary: dict | None = None
 
     @property
     def ok(self) -> bool:
@@ -404,3 +395,89 @@ def run_jobs(
                 executor.close()
     write_failures(failures, out)
     return JobsResult(len(jobs), already_done, completed, failures)
+
+
+# --------------------------------------------------------------------------------------------
+# The driver: what a command hands the job service
+
+
+@dataclass(frozen=True)
+class FolderKind:
+    """A kind of job folder (a study's, a sensitivity analysis's): its identity file, what
+    messages call it, what ``check_output`` knows it as, its tag (the progress bar's label and
+    the key of each run's ``config.json`` that says which job the run was) and the columns of
+    its ``budgets.csv`` (``budget_key(job)`` gives a job's)."""
+
+    marker: str
+    noun: str
+    output: OutputKind
+    tag: str
+    budget_columns: tuple[str, ...]
+    budget_key: Callable[[Any], dict]
+
+
+@dataclass
+class JobSet(Generic[JobT]):
+    """What a command hands the job service once its folder is open: the jobs, the run of
+    each, where they run and the memory of the largest (to cap local workers); ``entry(job)``,
+    written into the run's ``config.json`` under the folder's tag; the jobs in the order of
+    ``budgets.csv`` (default: ``jobs``'s); ``finish()``, called under the lock once every job
+    has its run folder, makes the result's ``summary``."""
+
+    jobs: Sequence[JobT]
+    spec: Callable[[JobT], RunSpec]
+    execution: Execution
+    job_memory: Callable[[], int]
+    entry: Callable[[JobT], dict]
+    budget_order: Sequence[JobT] | None = None
+    finish: Callable[[], dict] | None = None
+
+
+def run_folder(
+    out: str | Path,
+    kind: FolderKind,
+    open_jobs: Callable[[Path], JobSet],
+    *,
+    quiet: bool = False,
+    executor=None,
+    progress: JobsProgress | None = None,
+) -> JobsResult:
+    """Run every job without a run folder in ``out`` yet; write each as it ends.
+
+    ``out`` is checked (``kind.output``) and locked (:class:`FolderLock`; a lock taken over
+    from a process that is gone is said in one line unless ``quiet``); ``open_jobs(out)``
+    then opens the folder (creates it, or checks its identity) and returns its
+    :class:`JobSet`. The jobs run on ``executor`` if given, else on the set's execution;
+    ``budgets.csv`` is written last.
+    """
+    out = check_output(out, kind.output)
+    with FolderLock(out, kind=kind.noun) as lock:
+        if lock.previous and not quiet:
+            print(
+                f"omopso-rl: note: took over the lock of PID {lock.previous.get('pid')} on "
+                f"{lock.previous.get('host')}, which is gone",
+                file=sys.stderr,
+            )
+        found = open_jobs(out)
+
+        def annotate(job, record: RunRecord) -> None:
+            record.config[kind.tag] = found.entry(job)
+
+        result = run_jobs(
+            found.jobs,
+            found.spec,
+            out,
+            lambda pending: found.execution.start(pending, found.job_memory),
+            marker=kind.marker,
+            executor=executor,
+            annotate=annotate,
+            quiet=quiet,
+            desc=kind.tag,
+            progress=progress,
+        )
+        order = found.jobs if found.budget_order is None else found.budget_order
+        result.budgets = budgets(order, out, kind.budget_key)
+        write_budgets(result.budgets, out, kind.budget_columns)
+        if found.finish is not None and result.already_done + len(result.completed) == result.total:
+            result.summary = found.finish()
+    return result

@@ -19,8 +19,6 @@ Starting the same study again runs only the jobs without a run folder.
 
 from __future__ import annotations
 
-import hashlib
-import sys
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
@@ -29,19 +27,16 @@ from .algorithms.registry import ALGORITHMS, check_algorithm, folder_name
 from .envs import check_env_id
 from .errors import UserError
 from .evaluation import DEFAULT_ENGINE, ENGINES
-from .executors import EXECUTORS, JobFailure, make_executor, report_progress
+from .executors import Execution, check_execution
 from .heldout import DEFAULT_EPISODES as DEFAULT_HELD_OUT_EPISODES
+from .outputs import STUDY_FOLDER
 from .pairing import trial_seed
 from .problem import check_bounds
+from .resources import available_memory, format_bytes, spec_memory
 from .runner import RunSpec
-from .runner import run as run_spec
 from .seeding import derive_seed
 from .testproblems import is_test_problem
-
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover - Python 3.10
-    import tomli as tomllib
+from .tomlfile import check_table, load_toml, read_text
 
 STUDY_FILE = "study.json"
 FAILURES_FILE = jobs.FAILURES_FILE
@@ -187,52 +182,6 @@ class Study:
 # Reading and checking a study file
 
 
-def _check_type(where: str, value, kinds: tuple[type, ...], what: str) -> None:
-    if kinds == (bool,):
-        if not isinstance(value, bool):
-            raise UserError(f"{where} must be {what}, got {value!r}")
-    elif isinstance(value, bool) or not isinstance(value, kinds):
-        raise UserError(f"{where} must be {what}, got {value!r}")
-
-
-def check_table(source: str, section: str, table, schema: dict) -> None:
-    """One line for a ``[section]`` that is not a table, an unknown key or a value of a wrong
-    type; ``schema`` maps each key to (accepted types, what to say)."""
-    if not isinstance(table, dict):
-        raise UserError(f"{source}: [{section}] must be a table")
-    for key, value in table.items():
-        if key not in schema:
-            raise UserError(f"{source}: unknown key {section}.{key} (known: {', '.join(schema)})")
-        kinds, what = schema[key]
-        _check_type(f"{source}: {section}.{key}", value, kinds, what)
-
-
-def load_toml(text: str, source: str, sections) -> dict:
-    """The tables of a TOML file, refusing invalid TOML and unknown sections in one line."""
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as error:
-        raise UserError(f"{source} is not valid TOML: {error}") from None
-    for section in data:
-        if section not in sections:
-            raise UserError(f"{source}: unknown section [{section}] (known: {', '.join(sections)})")
-    return data
-
-
-def check_execution(source: str, execution: dict) -> tuple[str, int | None]:
-    """``[execution]``: a known executor, an address only for Ray, at least one worker; the
-    executor and the workers (None: all cores)."""
-    executor = execution.get("executor", "local")
-    if executor not in EXECUTORS:
-        raise UserError(f"{source}: unknown executor {executor!r}; choose one of local, ray")
-    if executor == "local" and execution.get("address") is not None:
-        raise UserError(f'{source}: an address is for the ray executor; set executor = "ray"')
-    workers = execution.get("workers")
-    if workers is not None and workers < 1:
-        raise UserError(f"{source}: execution.workers must be at least 1, got {workers}")
-    return executor, workers
-
-
 def check_algorithm_options(source: str, options) -> None:
     """``[algorithm_options.NAME]``: one table per registered algorithm."""
     if not isinstance(options, dict):
@@ -352,8 +301,6 @@ JOB_BYTES = 4096
 def _check_run_settings(study: Study, source: str) -> None:
     """Fail now, with the file named, on any setting a run would reject later, and on a study
     whose runs cannot fit in memory."""
-    from .resources import available_memory, format_bytes
-
     try:
         n_jobs = len(study.environments) * len(study.algorithms) * study.trials
         available = available_memory()
@@ -371,34 +318,15 @@ def _check_run_settings(study: Study, source: str) -> None:
 
 def job_memory(study: Study) -> int:
     """The memory estimate of the study's largest job (bytes)."""
-    from .resources import spec_memory
-
     return max(
         spec_memory(study.spec(Job(env_id, study.algorithms[0], 0, 0))).total
         for env_id in study.environments
     )
 
 
-def read_study_file(path: str | Path) -> str:
-    """The text of a study file, or a one-line UserError (missing, unreadable, not UTF-8)."""
-    path = Path(path)
-    if not path.is_file():
-        raise UserError(f"no such study file: {path}")
-    try:
-        data = path.read_bytes()
-    except OSError as error:
-        raise UserError(f"cannot read {path}: {error.strerror or error}") from None
-    try:
-        return data.decode("utf-8")
-    except UnicodeDecodeError as error:
-        raise UserError(
-            f"{path} is not UTF-8 text (byte {error.start}); save it as UTF-8"
-        ) from None
-
-
 def load_study(path: str | Path, overrides: dict | None = None) -> Study:
     """Read, check and resolve the study file ``path``."""
-    text = read_study_file(path)
+    text = read_text(path, "study file")
     return build_study(parse_study(text, str(path)), str(path), overrides)
 
 
@@ -424,41 +352,32 @@ def open_folder(study: Study, out: Path, source: str | None = None) -> Study:
     identity = study.identity()
     if theirs is not None and "held_out_episodes" not in theirs and not study.held_out_episodes:
         del identity["held_out_episodes"]  # a folder from before the setting: runs without
-    extra = None
-    if theirs is None:
-        text = Path(source).read_bytes() if source and Path(source).is_file() else b""
-        extra = {
-            "source": source,
-            "source_sha256": hashlib.sha256(text).hexdigest() if text else None,
-        }
     jobs.open_folder(
-        out, identity, STUDY_FILE, kind="study", extra=extra, growable=frozenset({"trials"})
+        out, identity, STUDY_FILE, kind="study", source=source, growable=frozenset({"trials"})
     )
     return study
-
-
-def execute(item: tuple[Job, RunSpec]):
-    """Run one ``(job, spec)`` (in a worker): its :class:`~omopso_rl.runfolder.RunRecord`,
-    each generation's row sent to the driver as the job's progress."""
-    return run_spec(item[1], progress=report_progress)
 
 
 def _budget_key(job: Job) -> dict:
     return {"env": job.env_id, "algorithm": job.algorithm, "trial": job.trial}
 
 
-def budgets(study: Study, out: Path) -> list[dict]:
-    """The final evaluations, episodes and steps of every finished run of the study."""
+# A study's folder, for the job service (omopso_rl.jobs).
+FOLDER = jobs.FolderKind(STUDY_FILE, "study", STUDY_FOLDER, "study", BUDGET_COLUMNS, _budget_key)
+
+
+def budget_order(study: Study) -> list[Job]:
+    """The jobs as ``budgets.csv`` lists them: by environment, algorithm, trial."""
     env_rank = {env_id: i for i, env_id in enumerate(study.environments)}
     algorithm_rank = {name: i for i, name in enumerate(study.algorithms)}
-    ordered = sorted(
+    return sorted(
         study.jobs(), key=lambda j: (env_rank[j.env_id], algorithm_rank[j.algorithm], j.trial)
     )
-    return jobs.budgets(ordered, out, _budget_key)
 
 
-def write_budgets(rows: list[dict], out: Path) -> Path:
-    return jobs.write_budgets(rows, out, BUDGET_COLUMNS)
+def budgets(study: Study, out: Path) -> list[dict]:
+    """The final evaluations, episodes and steps of every finished run of the study."""
+    return jobs.budgets(budget_order(study), out, _budget_key)
 
 
 def budget_table(rows: list[dict]) -> str:
@@ -496,19 +415,12 @@ def budget_table(rows: list[dict]) -> str:
 # Running
 
 
-@dataclass
-class StudyResult:
-    """What one invocation did."""
-
-    total: int
-    already_done: int
-    completed: list[Job]
-    failures: list[tuple[Job, JobFailure]]
-    budgets: list[dict]
-
-    @property
-    def ok(self) -> bool:
-        return not self.failures
+def job_entry(study: Study, job: Job) -> dict:
+    """What each run's ``config.json`` says of its study (under ``"study"``)."""
+    entry: dict = {"name": study.name, "seed": study.seed, "job_seed": job.seed}
+    if job.trial_seed is not None:
+        entry.update(paired=True, trial_seed=job.trial_seed)
+    return entry
 
 
 def run_study(
@@ -519,52 +431,21 @@ def run_study(
     quiet: bool = False,
     executor=None,
     progress=None,
-) -> StudyResult:
-    """Run every job of ``study`` that has no run folder in ``out`` yet; write each as it ends.
+) -> jobs.JobsResult:
+    """Run every job of ``study`` that has no run folder in ``out`` yet; write each as it ends
+    (:func:`omopso_rl.jobs.run_folder`: one process at a time, the folder locked)."""
 
-    One process at a time: the folder is locked while this runs (:class:`jobs.FolderLock`).
-    """
-    from .outputs import STUDY_FOLDER, check_output
-
-    out = check_output(out, STUDY_FOLDER)
-    with jobs.FolderLock(out, kind="study") as lock:
-        if lock.previous and not quiet:
-            print(
-                f"omopso-rl: note: took over the lock of PID {lock.previous.get('pid')} on "
-                f"{lock.previous.get('host')}, which is gone",
-                file=sys.stderr,
-            )
-        study = open_folder(study, out, source)
-
-        def new_executor(pending: int):
-            return make_executor(study.executor, study_workers(study, pending), study.address)
-
-        def annotate(job: Job, record) -> None:
-            record.config["study"] = {"name": study.name, "seed": study.seed, "job_seed": job.seed}
-            if job.trial_seed is not None:
-                record.config["study"].update(paired=True, trial_seed=job.trial_seed)
-
-        result = jobs.run_jobs(
-            study.jobs(),
-            study.spec,
-            out,
-            new_executor,
-            marker=STUDY_FILE,
-            executor=executor,
-            function=execute,
-            annotate=annotate,
-            quiet=quiet,
-            desc="study",
-            progress=progress,
+    def open_jobs(folder: Path) -> jobs.JobSet:
+        opened = open_folder(study, folder, source)
+        return jobs.JobSet(
+            opened.jobs(),
+            opened.spec,
+            Execution(opened.executor, opened.workers, opened.address),
+            lambda: job_memory(opened),
+            lambda job: job_entry(opened, job),
+            budget_order=budget_order(opened),
         )
-        rows = budgets(study, out)
-        write_budgets(rows, out)
-    return StudyResult(result.total, result.already_done, result.completed, result.failures, rows)
 
-
-def study_workers(study: Study, pending: int) -> int | None:
-    """The parallel jobs of ``study``: as asked, but on this machine no more than its cores,
-    the pending jobs and what fits in memory (said in one line when capped)."""
-    if study.address is not None:  # a cluster: its own resources decide
-        return study.workers
-    return jobs.capped_workers(study.workers, pending, job_memory(study))
+    return jobs.run_folder(
+        out, FOLDER, open_jobs, quiet=quiet, executor=executor, progress=progress
+    )

@@ -19,11 +19,14 @@ problem, point, replicate)``; the design is drawn with ``derive_seed(seed, "desi
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from pathlib import Path
 
 from .. import jobs
-from ..executors import JobFailure, make_executor
+from ..executors import Execution
+from ..outputs import SENSITIVITY_FOLDER
+from ..progress import JobsProgress
+from ..resources import spec_memory
+from .page import write_outputs
 from .settings import Job, Parameter, Sensitivity, build, load, parse
 
 MARKER = "sensitivity.json"
@@ -33,41 +36,11 @@ __all__ = [
     "Job",
     "Parameter",
     "Sensitivity",
-    "SensitivityResult",
     "build",
     "load",
     "parse",
     "run_sensitivity",
 ]
-
-
-@dataclass
-class SensitivityResult:
-    """What one invocation did, and the analysis if every run is done."""
-
-    total: int
-    already_done: int
-    completed: list[Job]
-    failures: list[tuple[Job, JobFailure]]
-    summary: dict | None  # summary.json's content; None while runs are missing
-
-    @property
-    def ok(self) -> bool:
-        return not self.failures
-
-
-def open_folder(sensitivity: Sensitivity, out: Path, source: str | None = None) -> None:
-    """Create ``out`` for ``sensitivity``, or check that it was started with the same settings."""
-    import hashlib
-
-    extra = None
-    if jobs.stored_identity(out, MARKER) is None:
-        text = Path(source).read_bytes() if source and Path(source).is_file() else b""
-        extra = {
-            "source": source,
-            "source_sha256": hashlib.sha256(text).hexdigest() if text else None,
-        }
-    jobs.open_folder(out, sensitivity.identity(), MARKER, kind="sensitivity analysis", extra=extra)
 
 
 def _budget_key(job: Job) -> dict:
@@ -79,6 +52,28 @@ def _budget_key(job: Job) -> dict:
     }
 
 
+# A sensitivity analysis's folder, for the job service (omopso_rl.jobs).
+FOLDER = jobs.FolderKind(
+    MARKER, "sensitivity analysis", SENSITIVITY_FOLDER, "sensitivity", BUDGET_COLUMNS, _budget_key
+)
+
+
+def job_entry(sensitivity: Sensitivity, job: Job) -> dict:
+    """What each run's ``config.json`` says of its analysis (under ``"sensitivity"``)."""
+    assert sensitivity.design is not None  # the jobs exist: the design is drawn
+    row = sensitivity.design[job.point]
+    return {
+        "name": sensitivity.name,
+        "seed": sensitivity.seed,
+        "job_seed": job.seed,
+        "point": job.point,
+        "replicate": job.replicate,
+        "parameters": {
+            p.name: p.value(x) for p, x in zip(sensitivity.parameters, row, strict=True)
+        },
+    }
+
+
 def run_sensitivity(
     sensitivity: Sensitivity,
     out: str | Path,
@@ -86,64 +81,23 @@ def run_sensitivity(
     source: str | None = None,
     quiet: bool = False,
     executor=None,
-) -> SensitivityResult:
-    """Run every job without a run folder in ``out``; analyse once every run is done.
-
-    One process at a time: the folder is locked while this runs (:class:`jobs.FolderLock`).
-    """
-    import sys
-
-    from ..outputs import SENSITIVITY_FOLDER, check_output
-    from ..resources import spec_memory
-    from .page import write_outputs
-
-    out = check_output(out, SENSITIVITY_FOLDER)
+    progress: JobsProgress | None = None,
+) -> jobs.JobsResult:
+    """Run every job without a run folder in ``out``; analyse once every run is done (the
+    result's ``summary``). One process at a time: :func:`omopso_rl.jobs.run_folder`."""
     all_jobs = sensitivity.jobs()
 
-    def new_executor(pending: int):
-        workers = sensitivity.workers
-        if sensitivity.address is None:
-            largest = max(spec_memory(sensitivity.spec(job)).total for job in all_jobs)
-            workers = jobs.capped_workers(workers, pending, largest)
-        return make_executor(sensitivity.executor, workers, sensitivity.address)
-
-    def annotate(job: Job, record) -> None:
-        assert sensitivity.design is not None  # the jobs exist: the design is drawn
-        row = sensitivity.design[job.point]
-        record.config["sensitivity"] = {
-            "name": sensitivity.name,
-            "seed": sensitivity.seed,
-            "job_seed": job.seed,
-            "point": job.point,
-            "replicate": job.replicate,
-            "parameters": {
-                p.name: p.value(x) for p, x in zip(sensitivity.parameters, row, strict=True)
-            },
-        }
-
-    with jobs.FolderLock(out, kind="sensitivity analysis") as lock:
-        if lock.previous and not quiet:
-            print(
-                f"omopso-rl: note: took over the lock of PID {lock.previous.get('pid')} on "
-                f"{lock.previous.get('host')}, which is gone",
-                file=sys.stderr,
-            )
-        open_folder(sensitivity, out, source)
-        result = jobs.run_jobs(
+    def open_jobs(folder: Path) -> jobs.JobSet:
+        jobs.open_folder(folder, sensitivity.identity(), MARKER, kind=FOLDER.noun, source=source)
+        return jobs.JobSet(
             all_jobs,
             sensitivity.spec,
-            out,
-            new_executor,
-            marker=MARKER,
-            executor=executor,
-            annotate=annotate,
-            quiet=quiet,
-            desc="sensitivity",
+            Execution(sensitivity.executor, sensitivity.workers, sensitivity.address),
+            lambda: max(spec_memory(sensitivity.spec(job)).total for job in all_jobs),
+            lambda job: job_entry(sensitivity, job),
+            finish=lambda: write_outputs(sensitivity, folder, source=source),
         )
-        jobs.write_budgets(jobs.budgets(all_jobs, out, _budget_key), out, BUDGET_COLUMNS)
-        summary = None
-        if result.already_done + len(result.completed) == result.total:
-            summary = write_outputs(sensitivity, out, source=source)
-    return SensitivityResult(
-        result.total, result.already_done, result.completed, result.failures, summary
+
+    return jobs.run_folder(
+        out, FOLDER, open_jobs, quiet=quiet, executor=executor, progress=progress
     )

@@ -26,13 +26,15 @@ from ..algorithms.registry import check_algorithm, folder_name, kind, make_algor
 from ..envs import check_env_id, describe
 from ..errors import UserError
 from ..evaluation import DEFAULT_ENGINE, ENGINES
+from ..executors import check_execution
 from ..heldout import DEFAULT_EPISODES as DEFAULT_HELD_OUT_EPISODES
 from ..runner import RunSpec
 from ..seeding import derive_seed
 from ..study import SCHEMA as STUDY_SCHEMA
-from ..study import check_algorithm_options, check_execution, check_table, load_toml
+from ..study import check_algorithm_options
 from ..testproblems import TEST_PROBLEMS, is_test_problem
 from ..testproblems import n_objectives as test_problem_objectives
+from ..tomlfile import check_table, load_toml
 
 METHODS = ("morris", "sobol")
 ELEMENTS = {"start": 0, "low": 0, "end": 1, "high": 1}
