@@ -36,7 +36,7 @@ from .resources import available_memory, format_bytes, spec_memory
 from .runner import RunSpec
 from .seeding import derive_seed
 from .testproblems import is_test_problem
-from .tomlfile import check_table, load_toml, read_text
+from .tomlfile import check_names, check_table, load_toml, read_text
 
 STUDY_FILE = "study.json"
 FAILURES_FILE = jobs.FAILURES_FILE
@@ -209,14 +209,6 @@ def parse_study(text: str, source: str = "study file") -> dict:
     return data
 
 
-def _names(source: str, key: str, values: list) -> tuple[str, ...]:
-    if not values or not all(isinstance(v, str) for v in values):
-        raise UserError(f"{source}: {key} must be a non-empty list of strings")
-    if len(set(values)) != len(values):
-        raise UserError(f"{source}: {key} lists a name twice")
-    return tuple(values)
-
-
 def build_study(data: dict, source: str = "study file", overrides: dict | None = None) -> Study:
     """A checked :class:`Study` from parsed tables and command-line ``overrides`` (non-None)."""
     head = dict(data.get("study", {}))
@@ -230,8 +222,8 @@ def build_study(data: dict, source: str = "study file", overrides: dict | None =
     for key in ("seed", "environments", "algorithms", "trials"):
         if key not in head:
             raise UserError(f"{source}: [study] needs {key!r}")
-    environments = _names(source, "study.environments", head["environments"])
-    algorithms = _names(source, "study.algorithms", head["algorithms"])
+    environments = check_names(source, "study.environments", head["environments"])
+    algorithms = check_names(source, "study.algorithms", head["algorithms"])
     try:
         for env_id in environments:
             if not is_test_problem(env_id):  # pymoo's test problems run like environments
@@ -331,7 +323,7 @@ def load_study(path: str | Path, overrides: dict | None = None) -> Study:
 
 
 # --------------------------------------------------------------------------------------------
-# The study folder (the job machinery is omopso_rl.jobs)
+# The study folder (the job service is omopso_rl.jobs)
 
 
 def open_folder(study: Study, out: Path, source: str | None = None) -> Study:

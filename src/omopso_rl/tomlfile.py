@@ -62,6 +62,15 @@ def check_table(source: str, section: str, table, schema: Schema) -> None:
         check_type(f"{source}: {section}.{key}", value, kinds, what)
 
 
+def check_names(source: str, key: str, values) -> tuple[str, ...]:
+    """``key``'s list of names (environments, algorithms): non-empty, strings, none twice."""
+    if not values or not all(isinstance(v, str) for v in values):
+        raise UserError(f"{source}: {key} must be a non-empty list of strings")
+    if len(set(values)) != len(values):
+        raise UserError(f"{source}: {key} lists a name twice")
+    return tuple(values)
+
+
 def load_toml(text: str, source: str, sections: Collection[str]) -> dict:
     """The tables of a TOML file, refusing invalid TOML and unknown sections in one line."""
     try:
