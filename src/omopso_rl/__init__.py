@@ -7,9 +7,9 @@ try:
 except PackageNotFoundError:  # running from a source tree without installation
     __version__ = "0.0.0"
 
-from .opengl import set_aside_missing_gl  # noqa: E402
+from .opengl import import_mujoco  # noqa: E402
 
-set_aside_missing_gl()  # before anything imports MuJoCo
+import_mujoco()  # first, so that a MUJOCO_GL only drawing needs cannot stop the import
 
 from .evaluation import evaluate_policies  # noqa: E402
 from .problem import make_problem  # noqa: E402

@@ -1,9 +1,14 @@
 """The headless OpenGL that MuJoCo's offscreen renderer draws with, chosen by ``MUJOCO_GL``.
 
 ``egl`` (the default) or ``osmesa`` run on the CPU through Mesa's llvmpipe. ``MUJOCO_GL`` matters
-only where drawing starts: a value that would make MuJoCo fail to import (one it does not know,
-or a backend whose library is missing) is set aside before MuJoCo is imported, so that every
-other command works, and ``render`` reports it in one line.
+only where drawing starts (:func:`use_headless_gl`, called by :func:`open_renderer`), which is
+where the backend is chosen and ``MUJOCO_GL`` and ``PYOPENGL_PLATFORM`` are set. Importing the
+package changes neither: a value that would make MuJoCo fail to import (one it does not know, or
+a backend whose library is missing) is set aside only while :func:`import_mujoco` imports it, so
+that everything but drawing works, and ``render`` reports the value in one line.
+
+MuJoCo is imported inside the functions below on purpose: this module decides how it is
+imported.
 """
 
 from __future__ import annotations
@@ -32,7 +37,6 @@ def _no_opengl(backend: str, reason: str | BaseException) -> UserError:
     )
 
 
-_SET_ASIDE: dict[str, str] = {}
 # The values of MUJOCO_GL that MuJoCo accepts here (it refuses to import with any other): the
 # OpenGL backends of this system, and words that switch its choice on or off.
 _GL_BACKENDS = {"Linux": ("egl", "osmesa", "glx"), "Windows": ("wgl",), "Darwin": ("cgl",)}.get(
@@ -52,25 +56,31 @@ _MUJOCO_GL_VALUES = (
 
 
 def _requested_gl() -> str:
-    """``MUJOCO_GL`` as MuJoCo reads it, including a value set aside at import."""
-    requested = os.environ.get("MUJOCO_GL") or _SET_ASIDE.get("MUJOCO_GL", "")
-    return requested.strip().lower()
+    """``MUJOCO_GL`` as MuJoCo reads it."""
+    return os.environ.get("MUJOCO_GL", "").strip().lower()
 
 
-def set_aside_missing_gl() -> None:
-    """Before MuJoCo is imported: drop a ``MUJOCO_GL`` that would make its import fail.
+def import_mujoco() -> None:
+    """Import MuJoCo even where ``MUJOCO_GL`` would make its import fail; the environment is
+    left as it was.
 
     MuJoCo refuses to import when ``MUJOCO_GL`` is a value it does not know, or names a
-    headless OpenGL that cannot be loaded; only drawing needs it, so setting it aside keeps
-    every other command working, and ``render`` reports it in one line.
+    headless OpenGL that cannot be loaded; only drawing needs it, so such a value is set aside
+    for the import alone, every use but drawing works, and drawing reports it in one line.
     """
-    backend = os.environ.get("MUJOCO_GL", "").strip().lower()
-    if "mujoco" in sys.modules or "MUJOCO_GL" not in os.environ:
+    if "mujoco" in sys.modules:
         return
+    backend = _requested_gl()
     unknown = backend not in _MUJOCO_GL_VALUES
     missing = backend in HEADLESS_GL and ctypes.util.find_library(HEADLESS_GL[backend][0]) is None
-    if unknown or missing:
-        _SET_ASIDE["MUJOCO_GL"] = os.environ.pop("MUJOCO_GL")
+    if "MUJOCO_GL" not in os.environ or not (unknown or missing):
+        importlib.import_module("mujoco")
+        return
+    value = os.environ.pop("MUJOCO_GL")
+    try:
+        importlib.import_module("mujoco")
+    finally:
+        os.environ["MUJOCO_GL"] = value
 
 
 def use_headless_gl() -> str:

@@ -1,24 +1,25 @@
 """Figures: one run's front, and the report's fronts, indicator evolution and CD diagrams.
 
-Every figure is drawn with matplotlib's Agg backend (no display needed) and written as PNG and SVG
-when the path given has no suffix, or in the one format its suffix names.
+Every figure is a matplotlib ``Figure`` of its own, not pyplot's: importing this module chooses
+no backend, and drawing needs no display and keeps no figure open. Drawing happens when a figure
+is written (:func:`save_figure`), by the renderer of the file's format (Agg for PNG, matplotlib's
+SVG renderer for SVG), as PNG and SVG when the path given has no suffix, or in the one format its
+suffix names.
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from pathlib import Path
+from typing import Any
 
 import matplotlib
+import numpy as np
+from matplotlib.colors import to_hex
+from matplotlib.figure import Figure
+from matplotlib.ticker import MaxNLocator
 
-matplotlib.use("Agg")
-
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-from matplotlib.figure import Figure  # noqa: E402
-from matplotlib.ticker import MaxNLocator  # noqa: E402
-
-from .algorithms.registry import ALGORITHMS  # noqa: E402
+from .algorithms.registry import ALGORITHMS
 
 FIGURE_FORMATS: tuple[str, ...] = ("png", "svg")
 SVG_HASH_SALT = "omopso-rl"
@@ -57,8 +58,8 @@ def algorithm_colour(i: int) -> tuple:
     """The colour of the ``i``-th algorithm: tab10's ten, then Dark2's eight (the panel's
     algorithms beyond the first ten keep colours of their own)."""
     if i < 10:
-        return plt.get_cmap("tab10")(i)
-    return plt.get_cmap("Dark2")((i - 10) % 8)
+        return matplotlib.colormaps["tab10"](i)
+    return matplotlib.colormaps["Dark2"]((i - 10) % 8)
 
 
 _PLOTLY_SYMBOLS = {
@@ -75,33 +76,37 @@ _PLOTLY_SYMBOLS = {
 
 def algorithm_styles_web(algorithms: Sequence[str]) -> dict[str, dict[str, str]]:
     """The static figures' colour (hex) and marker (a plotly symbol) of each algorithm."""
-    from matplotlib.colors import to_hex
-
     return {
         a: {"color": to_hex(s["color"]), "symbol": _PLOTLY_SYMBOLS[s["marker"]]}
         for a, s in _algorithm_style(algorithms).items()
     }
 
 
+def new_figure(
+    rows: int = 1, cols: int = 1, figsize: tuple[float, float] | None = None, squeeze: bool = True
+) -> tuple[Figure, Any]:
+    """A figure and its ``rows`` x ``cols`` axes (as :func:`matplotlib.pyplot.subplots` gives
+    them), outside pyplot: no backend is chosen and nothing keeps the figure once written."""
+    fig = Figure(figsize=figsize)
+    return fig, fig.subplots(rows, cols, squeeze=squeeze)
+
+
 def save_figure(fig: Figure, path: str | Path) -> list[Path]:
-    """Write ``fig`` as PNG and SVG (``path`` without suffix) or in the suffix's format; close it."""
+    """Write ``fig`` as PNG and SVG (``path`` without suffix) or in the suffix's format."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     if path.suffix.lstrip(".").lower() in FIGURE_FORMATS:
         targets = [path]
     else:
         targets = [path.with_name(f"{path.name}.{fmt}") for fmt in FIGURE_FORMATS]
-    try:
-        for target in targets:
-            if target.suffix.lower() == ".svg":
-                # the same figure gives the same bytes: no date, and clip-path ids hashed
-                # from a fixed salt instead of a random one
-                with plt.rc_context({"svg.hashsalt": SVG_HASH_SALT}):
-                    fig.savefig(target, dpi=120, bbox_inches="tight", metadata={"Date": None})
-            else:
-                fig.savefig(target, dpi=120, bbox_inches="tight")
-    finally:
-        plt.close(fig)
+    for target in targets:
+        if target.suffix.lower() == ".svg":
+            # the same figure gives the same bytes: no date, and clip-path ids hashed from a
+            # fixed salt instead of a random one
+            with matplotlib.rc_context({"svg.hashsalt": SVG_HASH_SALT}):
+                fig.savefig(target, dpi=120, bbox_inches="tight", metadata={"Date": None})
+        else:
+            fig.savefig(target, dpi=120, bbox_inches="tight")
     return targets
 
 
@@ -152,7 +157,7 @@ def _front_axes(
     if m < 2:
         raise ValueError(f"a front needs at least 2 objectives, got {m}")
     if m == 2:
-        fig, ax = plt.subplots(figsize=(7.0 if legend else 5.5, 4.5))
+        fig, ax = new_figure(figsize=(7.0 if legend else 5.5, 4.5))
         for label, front in fronts.items():
             style = {"s": 18, "alpha": 0.8, **styles[label]}
             ax.scatter(front[:, 0], front[:, 1], label=label, **style)
@@ -166,7 +171,7 @@ def _front_axes(
         fig.tight_layout()
         return fig
     size = 2.6 * (m - 1) + 0.6
-    fig, axes = plt.subplots(m - 1, m - 1, figsize=(size, size), squeeze=False)
+    fig, axes = new_figure(m - 1, m - 1, figsize=(size, size), squeeze=False)
     _scatter_matrix(axes, fronts, objective_names, styles)
     if title:
         fig.suptitle(title, fontsize=10)
@@ -194,7 +199,7 @@ def plot_front(
         raise ValueError(f"front has {front.shape[1]} objectives but {len(names)} names were given")
     if front.size == 0:
         front = np.empty((0, len(names)))
-    style = {"front": {"color": plt.get_cmap("tab10")(0), "marker": "o"}}
+    style = {"front": {"color": algorithm_colour(0), "marker": "o"}}
     fig = _front_axes({"front": front}, names, title, style, legend=False)
     return save_figure(fig, path)
 
@@ -237,7 +242,7 @@ def plot_indicator_evolution(
     algorithms = list(dict.fromkeys(a for per in curves.values() for a in per))
     styles = _algorithm_style(algorithms)
     n = max(len(curves), 1)
-    fig, axes = plt.subplots(1, n, figsize=(4.6 * n, 3.8), squeeze=False)
+    fig, axes = new_figure(1, n, figsize=(4.6 * n, 3.8), squeeze=False)
     for ax, (indicator, per_algorithm) in zip(axes[0], curves.items(), strict=False):
         for algorithm, (x, centre, low, high) in per_algorithm.items():
             x, centre, low, high = (np.asarray(v, dtype=float) for v in (x, centre, low, high))
@@ -282,7 +287,7 @@ def plot_critical_difference(
     low, high = 1, max(k, 2)
     half = (k + 1) // 2
     fig_height = 1.6 + 0.32 * max(half, k - half)
-    fig, ax = plt.subplots(figsize=(7.0, fig_height))
+    fig, ax = new_figure(figsize=(7.0, fig_height))
     right = high + 0.6
     if critical_difference is not None and np.isfinite(critical_difference):
         right = max(right, low + critical_difference + 0.1)

@@ -5,8 +5,9 @@ Episode ``j`` of a rendering with seed ``s`` is episode ``j`` of an evaluation c
 ones sampled from ``action_generator(s, j)``), stepped by the reference engine's
 ``run_episode``: its returns are the ones ``evaluate_policies`` gives for the same policy and
 seed. Frames come from ``mujoco.Renderer`` with the camera the MO-Gymnasium environment sets
-for its own ``render()`` (same pixels), on a headless OpenGL chosen by ``MUJOCO_GL``
-(:mod:`omopso_rl.opengl`).
+for its own ``render()`` (same pixels), on a headless OpenGL chosen by ``MUJOCO_GL`` when the
+renderer opens (:mod:`omopso_rl.opengl`). Writing videos needs the ``render`` extra (imageio,
+imageio-ffmpeg), imported only where a video is written.
 """
 
 from __future__ import annotations
@@ -19,10 +20,17 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
+import mujoco
 import numpy as np
+from tqdm import tqdm
 
+from .envs import make_env
 from .errors import UserError
+from .evaluation.gym_engine import run_episode
 from .opengl import open_renderer
+from .policies import PolicySpec
+from .runfolder import load_run, require_policies
+from .seeding import action_generator, episode_reset_seed
 
 FORMATS = ("mp4", "gif")
 CAMERAS = ("env", "track")
@@ -43,8 +51,6 @@ def env_camera(env, mode: str = "env"):
     after ``reset``, where the environment creates its own. ``mode="track"`` follows the
     body that configuration names (``trackbodyid``, else the first body after the world).
     """
-    import mujoco
-
     if mode not in CAMERAS:
         raise UserError(f"camera must be one of {', '.join(CAMERAS)}, not {mode!r}")
     base = env.unwrapped
@@ -257,9 +263,6 @@ def render_policy(
     episode_done: Callable[[int], None] | None = None,
 ) -> dict:
     """Render episodes ``0 .. rendering.episodes-1`` of one policy; their returns and lengths."""
-    from .evaluation.gym_engine import run_episode
-    from .seeding import action_generator, episode_reset_seed
-
     layers = spec.unflatten(np.asarray(weights, dtype=np.float64))
     normaliser = spec.normaliser(np.asarray(weights, dtype=np.float64))
     returns, steps, diverged = [], [], []
@@ -298,8 +301,6 @@ def render_policy(
 
 
 def _progress(total: int, enabled: bool, desc: str):
-    from tqdm import tqdm
-
     return tqdm(
         total=total,
         unit="episode",
@@ -323,10 +324,6 @@ def render_run(
     ``policies``: ``extremes``, ``knee``, ``all``, indices as text (``"0,3"``) or a list of
     rows of ``front.csv``. ``labels`` (policy -> text) is copied into the index.
     """
-    from .envs import make_env
-    from .policies import PolicySpec
-    from .runfolder import load_run, require_policies
-
     rendering = rendering or Rendering()
     record = load_run(run_dir)
     spec = require_policies(record, "render")

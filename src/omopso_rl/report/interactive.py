@@ -16,6 +16,9 @@ import json
 from pathlib import Path
 
 import numpy as np
+import plotly.graph_objects as go
+from plotly.offline import get_plotlyjs
+from plotly.subplots import make_subplots
 
 from ..plots import algorithm_styles_web, display_name
 from ..statistics import order_algorithms
@@ -39,8 +42,6 @@ REFERENCE_MARKER = dict(
 
 def write_plotly_js(out_dir: Path) -> str:
     """Write plotly's JavaScript bundle into the report; its path relative to ``out_dir``."""
-    from plotly.offline import get_plotlyjs
-
     (out_dir / PLOTLY_JS).write_text(get_plotlyjs(), encoding="utf-8")
     return PLOTLY_JS
 
@@ -103,9 +104,6 @@ def front_figure(
     {"videos": {policy (str): {"file", "returns", "roles"}}}. Each point's ``customdata`` is
     [algorithm, trial, policy, returns, video file or "", hover hint, caption].
     """
-    import plotly.graph_objects as go
-    from plotly.subplots import make_subplots
-
     videos = videos or {}
     algorithms = order_algorithms(fronts)
     styles = algorithm_styles_web(algorithms)
