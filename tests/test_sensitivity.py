@@ -408,7 +408,7 @@ def test_a_study_and_its_report_take_test_problems(tmp_path, capsys):
 
 
 def test_mu_sigma_labels_do_not_overlap_and_titles_name_sensitivity():
-    from omopso_rl.sensitivity.page import figure_title, label_places
+    from omopso_rl.sensitivity.figures import figure_title, label_places
 
     # five points in one spot and three in a row: no two 7-point labels may share a box
     points = [(1.0, 1.0)] * 5 + [(1.02, 1.0), (1.04, 1.0), (3.0, 2.0)]

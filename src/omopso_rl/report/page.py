@@ -15,52 +15,7 @@ from .provenance import BUDGETS_FILE, PROVENANCE_FILE, provenance_html
 from .tables import ranks_html, returns_caption, table_html
 from .utility import FILES as UTILITY_FILES
 from .utility import utility_html
-
-_CSS = """
-* { box-sizing: border-box; }
-body { font-family: sans-serif; max-width: 1300px; margin: 1em auto; padding: 0 0.8em; color: #222;
-       overflow-wrap: break-word; }
-h1 { font-size: 1.6em; } h2 { margin-top: 2em; border-bottom: 1px solid #ccc; }
-figure { display: inline-block; margin: 0.5em 0; vertical-align: top; max-width: 100%; }
-figure img { max-width: min(620px, 100%); width: 100%; height: auto; border: 1px solid #eee; }
-figure.wide img { max-width: min(1250px, 100%); }
-figcaption { font-size: 0.9em; color: #555; }
-code { overflow-wrap: anywhere; }
-.scroll { max-width: 100%; overflow-x: auto; }
-table { border-collapse: collapse; margin: 1em 0; font-size: 0.9em; }
-th, td { border: 1px solid #ccc; padding: 0.25em 0.6em; text-align: left; }
-th { background: #f3f3f3; }
-td.num, th.num { text-align: right; font-variant-numeric: tabular-nums; white-space: nowrap; }
-td.best { font-weight: bold; } td.second { font-style: italic; }
-tr.reference td { background: #eef3fb; }
-td[title] { text-decoration: underline dotted #999; cursor: help; }
-.note { color: #555; font-size: 0.9em; } .caveat { border-left: 3px solid #d96; padding-left: 0.5em; }
-.plot-title { margin: 0; font-weight: bold; color: #2a3f5f; }
-.front-row { display: flex; flex-wrap: wrap; align-items: flex-start; gap: 1em; margin: 1em 0; }
-.front-plot { flex: 1 1 600px; min-width: 0; max-width: 100%; }
-.player { flex: 0 1 330px; max-width: 100%; }
-.player video { display: none; width: 100%; max-width: 320px; height: auto; aspect-ratio: 4 / 3;
-                background: #000; }
-details { margin: 0.5em 0 1.5em; }
-summary { cursor: pointer; color: #246; }
-.returns { background: #f6f6ee; padding: 0.5em 0.8em; border-left: 3px solid #bb9; }
-dl.provenance { display: grid; grid-template-columns: max-content 1fr; gap: 0.2em 1em;
-                background: #f7f7f7; padding: 0.6em 0.8em; font-size: 0.9em; }
-dl.provenance dt { font-weight: bold; } dl.provenance dd { margin: 0; min-width: 0; }
-@media (max-width: 600px) {
-  dl.provenance { grid-template-columns: 1fr; } dl.provenance dd { margin-bottom: 0.4em; }
-  body { padding: 0 0.4em; } table { font-size: 0.8em; }
-}
-"""
-
-
-def _figure_html(stem: str, caption: str, wide: bool = False) -> str:
-    stem_html = html.escape(stem)
-    css = ' class="wide"' if wide else ""
-    return (
-        f'<figure{css}><a href="{stem_html}.svg"><img src="{stem_html}.png" alt="{html.escape(caption)}">'
-        f"</a><figcaption>{html.escape(caption)}</figcaption></figure>"
-    )
+from .webpage import REPORT_CSS, figure, files_list, head, note, write_page
 
 
 def _videos_html(env: str, summary: dict) -> str:
@@ -70,7 +25,7 @@ def _videos_html(env: str, summary: dict) -> str:
         return ""
     names = summary["reference_fronts"][env]["objective_names"]
     decimals = summary["reference_fronts"][env].get("returns_decimals") or [3] * len(names)
-    head = "".join(f"<th class='num'>{html.escape(n)}</th>" for n in names)
+    columns = "".join(f"<th class='num'>{html.escape(n)}</th>" for n in names)
     key = safe_name(env)
     rows = []
     for algorithm, entry in per.items():
@@ -96,24 +51,25 @@ def _videos_html(env: str, summary: dict) -> str:
             )
     short = [v for e in per.values() for v in e["videos"].values() if "ended" in clip_note(v)]
     capped = [v for e in per.values() for v in e["videos"].values() if "cap" in clip_note(v)]
-    note = (
-        f"<p class='note'>{len(short)} clips last under 3 s: their episode ended early (the "
-        "environment stops an episode once the body falls or leaves its healthy range); "
-        "they loop.</p>"
+    notes = (
+        note(
+            f"{len(short)} clips last under 3 s: their episode ended early (the environment "
+            "stops an episode once the body falls or leaves its healthy range); they loop."
+        )
         if short
         else ""
     )
     if capped:
-        note += (
-            f"<p class='note'>{len(capped)} clips last under 3 s because the study caps "
-            "episodes at that many steps; they loop.</p>"
+        notes += note(
+            f"{len(capped)} clips last under 3 s because the study caps episodes at that many "
+            "steps; they loop."
         )
     return (
         f"<details><summary>{len(rows)} videos of {html.escape(env)}: returns of the rendered "
         "episode (the points show held-out means); play opens it in the player above"
-        f"</summary>{note}<div class='scroll'><table><tr><th>Algorithm</th>"
+        f"</summary>{notes}<div class='scroll'><table><tr><th>Algorithm</th>"
         "<th class='num'>Trial</th><th class='num'>Policy</th>"
-        f"<th>Shows</th>{head}<th class='num'>Seconds</th><th>Video</th></tr>{''.join(rows)}"
+        f"<th>Shows</th>{columns}<th class='num'>Seconds</th><th>Video</th></tr>{''.join(rows)}"
         "</table></div></details>"
     )
 
@@ -125,9 +81,11 @@ def _efficiency_html(summary: dict) -> list[str]:
     baseline = html.escape(display_name(rows[0]["baseline"]))
     parts = [
         "<h2>Sample efficiency</h2>",
-        f"<p class='note'>Environment steps each algorithm needs to reach {baseline}'s final mean "
-        f"HV (training returns, mean over trials, first generation that reaches it), and that as "
-        f"a fraction of {baseline}'s steps; – where it is not reached.</p>",
+        note(
+            f"Environment steps each algorithm needs to reach {baseline}'s final mean HV "
+            "(training returns, mean over trials, first generation that reaches it), and that "
+            f"as a fraction of {baseline}'s steps; – where it is not reached."
+        ),
         "<div class='scroll'><table><tr><th>Environment</th><th>Algorithm</th>"
         f"<th class='num'>Target HV</th><th class='num'>{baseline}'s steps</th>"
         "<th class='num'>Steps</th><th class='num'>Fraction</th></tr>",
@@ -166,14 +124,15 @@ def write_index(
     interactive = interactive or {}
     alpha = summary["alpha"]
     skipped = summary["skipped_runs"]
+    scripts = [f"<script src='{PLOTLY_JS}'></script>", f"<script>{PLAYER_SCRIPT}</script>"]
     parts = [
-        "<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'>",
-        "<meta name='viewport' content='width=device-width, initial-scale=1'>",
-        f"<title>omopso-rl report: {html.escape(_study_name(provenance, summary))}</title>",
-        f"<style>{_CSS}</style>",
-        f"<script src='{PLOTLY_JS}'></script>" if interactive else "",
-        f"<script>{PLAYER_SCRIPT}</script>" if interactive else "",
-        "</head><body>",
+        *head(
+            f"omopso-rl report: {_study_name(provenance, summary)}",
+            REPORT_CSS,
+            lang="en",
+            viewport=True,
+            scripts=scripts if interactive else ["", ""],
+        ),
         f"<h1>omopso-rl report: {html.escape(_study_name(provenance, summary))}</h1>",
         provenance_html(provenance, summary["trials"]) if provenance else "",
         f"<p>{summary['n_runs']} runs from <code>{html.escape(summary['results_dir'])}</code>: "
@@ -189,37 +148,42 @@ def write_index(
             else ""
         )
         parts.append(
-            f"<p class='returns'><strong>Returns shown.</strong> {html.escape(caption)} "
-            f"Figure 1, Table 1, the ranks, tests and Figure 3 use them.{training_note}</p>"
+            note(
+                f"<strong>Returns shown.</strong> {html.escape(caption)} Figure 1, Table 1, the "
+                f"ranks, tests and Figure 3 use them.{training_note}",
+                "returns",
+            )
         )
     if skipped:
         items = "".join(
             f"<li><code>{html.escape(s['path'])}</code>: {html.escape(s['reason'])}</li>"
             for s in skipped
         )
-        parts.append(f"<p class='note'>{len(skipped)} run folder(s) skipped:</p><ul>{items}</ul>")
+        parts.append(note(f"{len(skipped)} run folder(s) skipped:") + f"<ul>{items}</ul>")
     parts.append("<h2>Figure 1. Pareto fronts</h2>")
     has_videos = bool(summary.get("videos"))
     parts.append(
-        f"<p class='note'>Final sets on {summary.get('returns', 'training')} returns, "
-        f"{FRONT_SOURCE}, over the reference front (dark grey rings: the non-dominated union of every "
-        "run's final set). Hover a point for its algorithm, trial, policy (the row of the "
-        "run's front.csv) and returns; with three or more objectives every pair of objectives "
-        "has a panel, and a point is the same policy in each."
-        + (
-            " Ringed points have a video (the best policy on each objective and the knee, "
-            "the policy nearest the ideal point once the final set is scaled to [0, 1]): click "
-            "one to play it."
-            if has_videos
-            else ""
+        note(
+            f"Final sets on {summary.get('returns', 'training')} returns, {FRONT_SOURCE}, over "
+            "the reference front (dark grey rings: the non-dominated union of every run's "
+            "final set). Hover a point for its algorithm, trial, policy (the row of the run's "
+            "front.csv) and returns; with three or more objectives every pair of objectives "
+            "has a panel, and a point is the same policy in each."
+            + (
+                " Ringed points have a video (the best policy on each objective and the knee, "
+                "the policy nearest the ideal point once the final set is scaled to [0, 1]): "
+                "click one to play it."
+                if has_videos
+                else ""
+            )
+            + " Below each, the static figure; click it for its SVG."
         )
-        + " Below each, the static figure; click it for its SVG.</p>"
     )
     for env, stem in figures["fronts"].items():
         parts.append(f"<h3>{html.escape(env)}</h3>")
         parts.append(interactive.get(env, ""))
         parts.append(_videos_html(env, summary))
-        parts.append(_figure_html(stem, env))
+        parts.append(figure(stem, env))
     parts.append("<h2>Figure 2. Evolution of the indicators</h2>")
     if summary.get("hv_normalisation", {}).get("method") == "bounds":
         hv_text = (
@@ -229,49 +193,54 @@ def write_index(
     else:
         hv_text = "HV normalised to the reference front's ideal and nadir (higher is better)"
     parts.append(
-        f"<p class='note'>Training returns (the search's own estimates at every generation). "
-        f"Line: {CENTRE} per {x_axis}; band: {BAND}, which stays inside each indicator's "
-        f"range. {hv_text}; IGD+ and GD+ in reward units against the reference front of the "
-        "final fronts on training returns (lower is better).</p>"
+        note(
+            "Training returns (the search's own estimates at every generation). "
+            f"Line: {CENTRE} per {x_axis}; band: {BAND}, which stays inside each indicator's "
+            f"range. {hv_text}; IGD+ and GD+ in reward units against the reference front of "
+            "the final fronts on training returns (lower is better)."
+        )
     )
-    parts += [_figure_html(stem, env, wide=True) for env, stem in figures["evolution"].items()]
+    parts += [figure(stem, env, wide=True) for env, stem in figures["evolution"].items()]
     parts += _efficiency_html(summary)
     parts.append("<h2>Table 1. Final indicators</h2>")
     parts.append(
-        f"<p class='note'>{html.escape(caption or '')} "
-        + html.escape(" ".join(legend.legend_sentences(summary)))
-        + " HV to 4 decimals; IGD+ and GD+ to the decimals that give the largest mean of the "
-        "environment four significant digits, std alike. Cells with a dotted underline show "
-        "their test's p-value and A12 on hover"
-        + (
-            " (and the paired effect: the share of trials in which the row beats the reference, "
-            "ties half)"
-            if summary.get("paired")
-            else ""
+        note(
+            f"{html.escape(caption or '')} "
+            + html.escape(" ".join(legend.legend_sentences(summary)))
+            + " HV to 4 decimals; IGD+ and GD+ to the decimals that give the largest mean of "
+            "the environment four significant digits, std alike. Cells with a dotted underline "
+            "show their test's p-value and A12 on hover"
+            + (
+                " (and the paired effect: the share of trials in which the row beats the "
+                "reference, ties half)"
+                if summary.get("paired")
+                else ""
+            )
+            + "; every test is listed under the table."
         )
-        + "; every test is listed under the table.</p>"
     )
-    notes = [*legend.power_sentences(summary), *legend.equal_indicator_notes(summary)]
-    parts += [f"<p class='note caveat'>{html.escape(n)}</p>" for n in notes]
+    caveats = [*legend.power_sentences(summary), *legend.equal_indicator_notes(summary)]
+    parts += [note(html.escape(n), "note caveat") for n in caveats]
     if summary["reference_algorithm"] not in summary["algorithms"]:
         reference = html.escape(display_name(summary["reference_algorithm"]))
-        parts.append(f"<p class='note'>No {reference} runs: no arrows.</p>")
+        parts.append(note(f"No {reference} runs: no arrows."))
     parts.append(f"<div class='scroll'>{table_html(summary)}</div>")
     parts.append(legend.tests_html(summary))
     parts.append("<h2>Figure 3. Ranks, Friedman test and critical differences</h2>")
     parts.append(
-        "<p class='note'>Average rank over environments (1 = best) on the per-environment means; "
-        "Overall pools every environment × indicator block. Friedman χ² with tie correction "
-        "(a p-value below α says that the algorithms' ranks are not all alike); "
-        f"Nemenyi critical difference at α = {alpha}: two algorithms differ where their "
-        "average ranks differ by at least the CD. In the diagrams (best at the left), "
-        "algorithms joined by a bar are not significantly different. Ranks, χ² and CD to 2 "
-        "decimals, p-values to 3.</p>"
+        note(
+            "Average rank over environments (1 = best) on the per-environment means; Overall "
+            "pools every environment × indicator block. Friedman χ² with tie correction (a "
+            "p-value below α says that the algorithms' ranks are not all alike); Nemenyi "
+            f"critical difference at α = {alpha}: two algorithms differ where their average "
+            "ranks differ by at least the CD. In the diagrams (best at the left), algorithms "
+            "joined by a bar are not significantly different. Ranks, χ² and CD to 2 decimals, "
+            "p-values to 3."
+        )
     )
     parts.append(f"<div class='scroll'>{ranks_html(summary)}</div>")
     parts += [
-        _figure_html(stem, INDICATOR_LABELS.get(name, "Overall"))
-        for name, stem in figures["cd"].items()
+        figure(stem, INDICATOR_LABELS.get(name, "Overall")) for name, stem in figures["cd"].items()
     ]
     parts.append(utility_html(summary))
     links = [
@@ -293,9 +262,4 @@ def write_index(
         entry["index"] for per in summary.get("videos", {}).values() for entry in per.values()
     ]
     links += [f"reference_fronts/{safe_name(e)}.csv" for e in summary["environments"]]
-    parts.append("<h2>Files</h2><ul>")
-    parts += [f"<li><a href='{html.escape(p)}'>{html.escape(p)}</a></li>" for p in links]
-    parts.append("</ul></body></html>")
-    path = out_dir / "index.html"
-    path.write_text("\n".join(parts) + "\n", encoding="utf-8")
-    return path
+    return write_page(out_dir, [*parts, *files_list(links)])
