@@ -84,7 +84,7 @@ def _fail_late(monkeypatch, error: BaseException) -> None:
         (out_dir / "plotly.min.js").write_text("/* truncated")
         raise error
 
-    monkeypatch.setattr("omopso_rl.report.write_plotly_js", fail)
+    monkeypatch.setattr("omopso_rl.report.files.write_plotly_js", fail)
 
 
 @pytest.mark.parametrize(
@@ -260,7 +260,7 @@ def test_videos_without_imageio_ffmpeg_are_refused_before_any_work(
         "omopso_rl.report.check_opengl", lambda: pytest.fail("checked after the extra")
     )
     monkeypatch.setattr(
-        "omopso_rl.report.load_results", lambda *a, **k: pytest.fail("work started")
+        "omopso_rl.report.loading.load_results", lambda *a, **k: pytest.fail("work started")
     )
     out = tmp_path / "R"
     code = main(["report", str(studies[0]), "--out", str(out), "--videos"])

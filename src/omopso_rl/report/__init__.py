@@ -29,69 +29,54 @@
 
 A corrupt run folder is skipped with a warning (and listed in summary.json and index.html);
 nothing under ``results_dir`` is changed.
+
+The work is done in three steps, data flowing one way: load the runs
+(:func:`~omopso_rl.report.loading.load_study`), compute every number from them
+(:func:`~omopso_rl.report.compute.compute`) and write the folder from the numbers
+(:func:`~omopso_rl.report.files.write_files`).
 """
 
 from __future__ import annotations
 
-import csv
-import json
 from pathlib import Path
 
-import numpy as np
-
 from ..errors import UserError
-from ..indicators import HV_REFERENCE_POINT, HVBounds, normalisation_bounds, reference_front
 from ..locks import sibling_lock
 from ..opengl import check_opengl
 from ..outputs import REPORT_FOLDER, building, check_output, remove_leftovers, writing
-from ..plots import display_name
 from ..render import Rendering, check_video_writer
-from ..statistics import REFERENCE_ALGORITHM, TESTS, Observation, json_ready, summarise
-from . import utility
-from .budget import budget_fractions, run_costs, write_budget_tables
-from .figures import BAND, CENTRE, FRONT_SOURCE, best_trial_fronts, draw_figures
-from .format import returns_decimals
-from .interactive import front_html, write_plotly_js
-from .loading import (
-    RunResult,
-    Warn,
-    choose_test,
-    load_results,
-    require_held_out,
-    safe_name,
-    warn_stderr,
-)
+from ..statistics import REFERENCE_ALGORITHM, TESTS
+from .compute import ReportNumbers, compute
+from .figures import best_trial_fronts
+from .files import write_files
+from .loading import RunResult, StudyRuns, Warn, load_results, load_study, warn_stderr
 from .numbers import (
     HV_METHODS,
     RETURNS,
-    environment_bounds,
     evolution_curves,
-    final_episodes,
     final_observations,
-    final_policies,
     final_rows,
-    final_set,
     indicator_rows,
-    sample_efficiency,
 )
 from .page import write_index
-from .provenance import provenance, write_provenance
+from .provenance import provenance
 from .tables import (
-    EFFICIENCY_FIELDS,
     efficiency_markdown,
     format_number,
-    ranks_markdown,
     table_latex,
     table_markdown,
     table_rows,
     write_table_csv,
 )
-from .videos import REPORT_RENDERING, render_videos
+from .videos import REPORT_RENDERING
 
 __all__ = [
+    "ReportNumbers",
     "RunResult",
+    "StudyRuns",
     "best_trial_fronts",
     "build_report",
+    "compute",
     "efficiency_markdown",
     "evolution_curves",
     "final_observations",
@@ -99,60 +84,16 @@ __all__ = [
     "format_number",
     "indicator_rows",
     "load_results",
+    "load_study",
     "table_latex",
     "table_markdown",
     "table_rows",
+    "write_files",
     "write_index",
     "write_table_csv",
 ]
 
 X_AXES = ("generation", "evaluations", "steps")
-
-
-def _write_fronts(folder: Path, fronts: dict[str, np.ndarray], names: dict[str, list[str]]) -> None:
-    folder.mkdir(parents=True, exist_ok=True)
-    for env, front in fronts.items():
-        with open(folder / f"{safe_name(env)}.csv", "w", newline="") as handle:
-            writer = csv.writer(handle)
-            writer.writerow(names[env])
-            writer.writerows([repr(float(v)) for v in row] for row in front)
-
-
-def _reference_info(
-    references: dict[str, np.ndarray], names: dict[str, list[str]], folder: str
-) -> dict:
-    info = {}
-    for env, reference in references.items():
-        ideal, nadir = normalisation_bounds(reference)
-        info[env] = {
-            "objective_names": names[env],
-            "size": int(len(reference)),
-            "ideal": ideal,
-            "nadir": nadir,
-            "file": f"{folder}/{safe_name(env)}.csv",
-            "returns_decimals": returns_decimals(reference),
-        }
-    return info
-
-
-def _bounds_info(bounds: dict[str, HVBounds], left_out: dict[str, int]) -> dict:
-    return {
-        env: {
-            "best": b.best,
-            "worst": b.worst,
-            "reference_point": b.reference_point,
-            "diverged_points_left_out": left_out[env],
-        }
-        for env, b in bounds.items()
-    }
-
-
-def _write_efficiency(out_dir: Path, rows: list[dict]) -> None:
-    with open(out_dir / "sample_efficiency.csv", "w", newline="") as handle:
-        writer = csv.DictWriter(handle, fieldnames=EFFICIENCY_FIELDS)
-        writer.writeheader()
-        writer.writerows({k: ("" if v is None else v) for k, v in r.items()} for r in rows)
-    (out_dir / "sample_efficiency.md").write_text(efficiency_markdown(rows), encoding="utf-8")
 
 
 def build_report(
@@ -205,181 +146,9 @@ def build_report(
         remove_leftovers(out_dir)  # of an interrupted report: it may put the old one back
         check_output(out_dir, REPORT_FOLDER, force)  # again: another process may have written it
         with building(out_dir) as partial:
-            return _write_report(
-                results_dir,
-                partial,
-                x_axis,
-                warn,
-                returns,
-                hv,
-                reference_algorithm,
-                rendering if videos else None,
-                progress,
-                test,
-                command,
+            study = load_study(results_dir, returns, test, warn)
+            numbers = compute(study, x_axis, returns, hv, reference_algorithm, warn)
+            info = provenance(results_dir, numbers.runs, command)
+            return write_files(
+                partial, numbers, info, rendering if videos else None, progress, warn
             )
-
-
-def _write_report(
-    results_dir: str | Path,
-    out_dir: Path,
-    x_axis: str,
-    warn: Warn,
-    returns: str,
-    hv: str,
-    reference_algorithm: str,
-    video_rendering: Rendering | None,
-    progress: bool,
-    test: str | None,
-    command: list[str] | None,
-) -> dict:
-    """:func:`build_report`'s work, written into the (new, empty) folder ``out_dir``."""
-    runs, skipped = load_results(results_dir, warn)
-    paired, test = choose_test(runs, test)
-    held_out_episodes = require_held_out(runs, results_dir) if returns == "held-out" else None
-    objective_names: dict[str, list[str]] = {}
-    for run in runs:
-        objective_names.setdefault(run.env, run.objective_names)
-    finals = {(r.env, r.algorithm, r.trial): final_set(r, returns) for r in runs}
-    references: dict[str, np.ndarray] = {}
-    training_references: dict[str, np.ndarray] = {}
-    for env in objective_names:
-        env_runs = [r for r in runs if r.env == env]
-        try:
-            reference = reference_front(finals[(r.env, r.algorithm, r.trial)] for r in env_runs)
-            training_references[env] = reference_front(r.final_front for r in env_runs)
-            references[env] = reference
-        except ValueError:
-            training_references.pop(env, None)
-            warn(f"leaving out {env}: no finite point in any final set")
-    runs = [r for r in runs if r.env in references]
-    if not runs:
-        raise UserError(f"no run under {results_dir} has a finite final set")
-
-    bounds: dict[str, HVBounds] = {}
-    training_bounds: dict[str, HVBounds] = {}
-    left_out: dict[str, int] = {}
-    training_left_out: dict[str, int] = {}
-    if hv == "bounds":
-        for env in references:
-            env_runs = [r for r in runs if r.env == env]
-            bounds[env], left_out[env] = environment_bounds(
-                [finals[(r.env, r.algorithm, r.trial)] for r in env_runs],
-                [final_episodes(r, returns) for r in env_runs],
-            )
-            training_bounds[env], training_left_out[env] = environment_bounds(
-                [r.final_front for r in env_runs],
-                [final_episodes(r, "training") for r in env_runs],
-            )
-
-    _write_fronts(out_dir / "reference_fronts", references, objective_names)
-    if returns != "training":
-        _write_fronts(
-            out_dir / "reference_fronts" / "training", training_references, objective_names
-        )
-
-    rows = indicator_rows(runs, training_references, training_bounds or None)
-    with open(out_dir / "indicators.csv", "w", newline="") as handle:
-        writer = csv.writer(handle)
-        writer.writerow(["env", "algorithm", "trial", "generation", "indicator", "value"])
-        writer.writerows([*row[:5], repr(float(row[5]))] for row in rows)
-        generation_utility = utility.generation_rows(runs)
-        writer.writerows([*row[:5], repr(float(row[5]))] for row in generation_utility)
-    finals_rows = final_rows(runs, finals, references, bounds or None)
-    utility_rows = utility.final_rows(runs, finals)
-    with open(out_dir / "final_indicators.csv", "w", newline="") as handle:
-        writer = csv.writer(handle)
-        writer.writerow(["env", "algorithm", "trial", "indicator", "value", "returns"])
-        writer.writerows([*row[:4], repr(float(row[4])), returns] for row in finals_rows)
-        writer.writerows([*row[:4], repr(float(row[4])), returns] for row in utility_rows)
-
-    observations = [Observation(*row) for row in finals_rows]
-    summary = summarise(observations, reference=reference_algorithm, test=test, paired=paired)
-    summary.update(
-        returns=returns,
-        held_out_episodes=held_out_episodes,
-        hv_normalisation={
-            "method": hv,
-            "reference_point": HV_REFERENCE_POINT if hv == "bounds" else 0.0,
-            "bounds": _bounds_info(bounds, left_out),
-        },
-    )
-    curves = evolution_curves(rows, runs, x_axis)
-    step_curves = curves if x_axis == "steps" else evolution_curves(rows, runs, "steps")
-    efficiency = sample_efficiency(step_curves.get("hv", {}), reference_algorithm)
-    _write_efficiency(out_dir, efficiency)
-    fractions, costs = budget_fractions([*rows, *generation_utility], runs), run_costs(runs)
-    write_budget_tables(out_dir, fractions, costs, display_name)
-    (out_dir / "table.md").write_text(table_markdown(summary), encoding="utf-8")
-    (out_dir / "ranks.md").write_text(ranks_markdown(summary), encoding="utf-8")
-    (out_dir / "table.tex").write_text(table_latex(summary), encoding="utf-8")
-    write_table_csv(summary, out_dir / "table.csv")
-    summary["utility"] = utility.utility_summary(
-        utility_rows, reference_algorithm, summary, objective_names
-    )
-    utility.write_utility(out_dir, summary["utility"], objective_names)
-    figures = draw_figures(
-        out_dir, summary, runs, observations, references, objective_names, curves, x_axis, finals
-    )
-    best = best_trial_fronts(runs, observations, finals)
-    by_key = {(r.env, r.algorithm, r.trial): r for r in runs}
-    policies = {  # env -> algorithm -> the row of front.csv behind each point of its final set
-        env: {a: final_policies(by_key[(env, a, t)], returns) for a, (t, _) in per.items()}
-        for env, per in best.items()
-    }
-    rendered = {}
-    if video_rendering:
-        rendered = render_videos(
-            out_dir, runs, best, policies, objective_names, video_rendering, progress, warn
-        )
-    write_plotly_js(out_dir)
-    interactive = {
-        env: front_html(
-            safe_name(env),
-            f"{env}: best trials, {returns} returns",
-            best.get(env, {}),
-            policies.get(env, {}),
-            references[env],
-            objective_names[env],
-            rendered.get(env),
-            "held-out mean" if returns == "held-out" else "training mean",
-        )
-        for env in summary["environments"]
-    }
-
-    trials: dict[str, dict[str, list[str]]] = {}
-    for run in runs:
-        trials.setdefault(run.env, {}).setdefault(run.algorithm, []).append(run.trial)
-    evolution = {
-        "x_axis": x_axis,
-        "line": CENTRE,
-        "band": BAND,
-        "returns": "training",
-        "curves": curves,
-    }
-    if returns != "training":
-        evolution["reference_fronts"] = _reference_info(
-            training_references, objective_names, "reference_fronts/training"
-        )
-    if hv == "bounds":
-        evolution["hv_bounds"] = _bounds_info(training_bounds, training_left_out)
-    summary.update(
-        results_dir=str(results_dir),
-        n_runs=len(runs),
-        trials=trials,
-        skipped_runs=[{"path": p, "reason": r} for p, r in skipped],
-        reference_fronts=_reference_info(references, objective_names, "reference_fronts"),
-        evolution=evolution,
-        sample_efficiency=efficiency,
-        budget_fractions=fractions,
-        run_costs=costs,
-        front_figures=FRONT_SOURCE,
-        figures=figures,
-        videos=rendered,
-    )
-    summary = json_ready(summary)
-    (out_dir / "summary.json").write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
-    info = provenance(results_dir, runs, command)
-    write_provenance(out_dir, info)
-    write_index(out_dir, summary, figures, x_axis, interactive, info)
-    return summary

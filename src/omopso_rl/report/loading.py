@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import re
+import shlex
 import sys
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -11,6 +12,8 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import UserError
+from ..jobs import stored_identity
+from ..runfolder import find_runs, load_run, settings_conflict
 from ..testproblems import is_test_problem, maximised
 
 Warn = Callable[[str], None]
@@ -110,8 +113,6 @@ def _run_result(record) -> RunResult:
 
 def load_results(results_dir: str | Path, warn: Warn = warn_stderr) -> tuple[list, list]:
     """Every readable run under ``results_dir`` and the skipped ones as (path, reason) pairs."""
-    from ..runfolder import find_runs, load_run
-
     results_dir = Path(results_dir)
     if not results_dir.is_dir():
         raise UserError(f"{results_dir}: no such directory")
@@ -157,8 +158,6 @@ def load_results(results_dir: str | Path, warn: Warn = warn_stderr) -> tuple[lis
 def check_one_study(results_dir: Path, records: list) -> None:
     """Refuse, in one line, runs (or study folders) under ``results_dir`` whose settings differ:
     their indicators would be merged into cells of different budgets."""
-    from ..jobs import stored_identity
-    from ..runfolder import settings_conflict
 
     identities = []
     for marker in sorted(results_dir.rglob("study.json")):
@@ -192,8 +191,6 @@ def require_held_out(runs: list[RunResult], results_dir: str | Path) -> int | No
     Runs of a test problem need none (their final front stands for their held-out returns);
     None when every run is one.
     """
-    import shlex
-
     missing = [r for r in runs if r.held_out is None]
     drawn = [r for r in runs if not r.deterministic and r.held_out is not None]
     counts = sorted({r.held_out_episodes for r in drawn if r.held_out_episodes is not None})
@@ -240,3 +237,27 @@ def choose_test(runs: list[RunResult], test: str | None) -> tuple[bool, str]:
             "their trials' seeds; use --test rank-sum"
         )
     return paired, test
+
+
+@dataclass(frozen=True)
+class StudyRuns:
+    """What the report reads of a results folder: its runs, and how to test them."""
+
+    results_dir: str | Path
+    runs: list[RunResult]  # every readable run, in (env, algorithm, trial) order
+    skipped: list[tuple[str, str]]  # (path, reason) of each run folder left out
+    paired: bool  # a paired study (:func:`is_paired`)
+    test: str  # the test of Table 1's arrows (:func:`choose_test`)
+    held_out_episodes: int | None  # with held-out returns (:func:`require_held_out`)
+
+
+def load_study(
+    results_dir: str | Path, returns: str, test: str | None, warn: Warn = warn_stderr
+) -> StudyRuns:
+    """The runs under ``results_dir`` for a report on ``returns`` with ``test`` (None: the
+    study's default); one-line UserErrors as :func:`load_results`, :func:`choose_test` and,
+    with held-out returns, :func:`require_held_out` give them."""
+    runs, skipped = load_results(results_dir, warn)
+    paired, test = choose_test(runs, test)
+    held_out_episodes = require_held_out(runs, results_dir) if returns == "held-out" else None
+    return StudyRuns(results_dir, runs, skipped, paired, test, held_out_episodes)
