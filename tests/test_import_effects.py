@@ -15,13 +15,19 @@ import textwrap
 
 import pytest
 
+pytestmark = pytest.mark.slow  # imports every module in fresh interpreters
+
 # Import every module of the package (but __main__, which runs the command), then draw a
-# figure; print what changed. Third-party packages are imported first: gymnasium, for one,
-# sets an environment variable of its own when it is imported.
+# figure; print what changed. Third-party packages are imported first, since some set variables
+# of their own when imported: gymnasium sets PYGAME_HIDE_SUPPORT_PROMPT, and MuJoCo with
+# MUJOCO_GL=egl sets PYOPENGL_PLATFORM (MuJoCo is imported first only where it can be: the
+# package itself must import it under a MUJOCO_GL that MuJoCo refuses).
 PROBE = textwrap.dedent(
     """
     import os, pkgutil, importlib, sys, tempfile
     import numpy, matplotlib, gymnasium, mo_gymnasium, pymoo, scipy, plotly, tqdm
+    if sys.argv[1:] == ["mujoco"]:
+        import mujoco
     backend = dict.__getitem__(matplotlib.rcParams, "backend")
     environ = dict(os.environ)
     import omopso_rl
@@ -44,11 +50,11 @@ PROBE = textwrap.dedent(
 )
 
 
-def probe(**environment: str) -> dict[str, str]:
+def probe(*args: str, **environment: str) -> dict[str, str]:
     env = {k: v for k, v in os.environ.items() if k not in ("MPLBACKEND", "MUJOCO_GL")}
     env.update(environment)  # no MPLBACKEND: matplotlib's backend is left for it to choose
     result = subprocess.run(
-        [sys.executable, "-c", PROBE], capture_output=True, text=True, env=env, timeout=600
+        [sys.executable, "-c", PROBE, *args], capture_output=True, text=True, env=env, timeout=600
     )
     assert result.returncode == 0, result.stderr
     lines = dict(line.split(" ", 1) for line in result.stdout.strip().splitlines())
@@ -57,7 +63,8 @@ def probe(**environment: str) -> dict[str, str]:
 
 @pytest.mark.parametrize("mujoco_gl", [None, "egl", "bogus"], ids=["unset", "egl", "refused"])
 def test_importing_every_module_leaves_the_environment_and_matplotlib_alone(mujoco_gl):
-    result = probe(**({} if mujoco_gl is None else {"MUJOCO_GL": mujoco_gl}))
+    environment = {} if mujoco_gl is None else {"MUJOCO_GL": mujoco_gl}
+    result = probe(*([] if mujoco_gl == "bogus" else ["mujoco"]), **environment)
     count, _, total = result["imported"].split()
     assert int(count) == int(total) - 1 > 40  # every module but __main__
     assert result["environment"] == "[]"

@@ -15,7 +15,7 @@ from .provenance import BUDGETS_FILE, PROVENANCE_FILE, provenance_html
 from .tables import ranks_html, returns_caption, table_html
 from .utility import FILES as UTILITY_FILES
 from .utility import utility_html
-from .webpage import REPORT_CSS, figure, files_list, head, note, write_page
+from .webpage import REPORT_CSS, figure, files_list, head, note, scroll, write_page
 
 
 def _videos_html(env: str, summary: dict) -> str:
@@ -224,7 +224,7 @@ def write_index(
     if summary["reference_algorithm"] not in summary["algorithms"]:
         reference = html.escape(display_name(summary["reference_algorithm"]))
         parts.append(note(f"No {reference} runs: no arrows."))
-    parts.append(f"<div class='scroll'>{table_html(summary)}</div>")
+    parts.append(scroll(table_html(summary)))
     parts.append(legend.tests_html(summary))
     parts.append("<h2>Figure 3. Ranks, Friedman test and critical differences</h2>")
     parts.append(
@@ -238,7 +238,7 @@ def write_index(
             "p-values to 3."
         )
     )
-    parts.append(f"<div class='scroll'>{ranks_html(summary)}</div>")
+    parts.append(scroll(ranks_html(summary)))
     parts += [
         figure(stem, INDICATOR_LABELS.get(name, "Overall")) for name, stem in figures["cd"].items()
     ]

@@ -33,6 +33,7 @@ from .tables import (
     table_markdown,
     write_table_csv,
 )
+from .webpage import note, scroll
 
 WEIGHTS_FOLDER = "eum_weights"
 FILES = ("table_utility.md", "table_utility.tex", "table_utility.csv", "ranks_utility.md")
@@ -122,9 +123,11 @@ def utility_html(summary: dict) -> str:
     return "".join(
         [
             "<h2>Table 2. Expected utility and cardinality</h2>",
-            f"<p class='note'>{html.escape(caption(utility))} Statistics as in Table 1 and "
-            "Figure 3 (Overall pools both).</p>",
-            f"<div class='scroll'>{table_html(utility)}</div>",
-            f"<div class='scroll'>{ranks_html(utility)}</div>",
+            note(
+                f"{html.escape(caption(utility))} Statistics as in Table 1 and Figure 3 "
+                "(Overall pools both)."
+            ),
+            scroll(table_html(utility)),
+            scroll(ranks_html(utility)),
         ]
     )

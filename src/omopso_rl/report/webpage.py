@@ -2,7 +2,8 @@
 
 A page is a list of HTML pieces, one per line of ``index.html``: :func:`head` opens it (charset,
 viewport, title, style sheet, scripts), :func:`figure` shows a figure's PNG linked to its SVG,
-:func:`note` is a paragraph of explanation, :func:`files_list` closes the page with links to
+:func:`note` is a paragraph of explanation, :func:`scroll` a box for a wide table,
+:func:`files_list` closes the page with links to
 the folder's files, and :func:`write_page` writes it whole. The two pages' style sheets are
 put together here from the rules they share (:data:`REPORT_CSS`, :data:`SENSITIVITY_CSS`).
 """
@@ -120,6 +121,11 @@ def figure(stem: str, caption: str, wide: bool = False) -> str:
 def note(text: str, css: str = "note") -> str:
     """A paragraph of explanation; ``text`` is HTML."""
     return f"<p class='{css}'>{text}</p>"
+
+
+def scroll(content: str) -> str:
+    """``content`` (a wide table) in a box that scrolls sideways on its own."""
+    return f"<div class='scroll'>{content}</div>"
 
 
 def files_list(paths: Iterable[str]) -> list[str]:

@@ -8,10 +8,11 @@
 - ``main_effects.csv``: the mean response at each value of each parameter
   (:func:`~.analysis.main_effects`);
 - ``figures/``: per problem, μ*–σ (Morris) and bars with confidence intervals (μ* for Morris,
-  S1 and ST for Sobol), each as PNG and SVG;
+  S1 and ST for Sobol), each as PNG and SVG (:mod:`~omopso_rl.sensitivity.figures`);
 - ``summary.json``: the settings, the normalisation per problem, every index, the parameters
   ranked per algorithm, problem and response, and the algorithms' total sensitivity;
-- ``index.html``: one page showing it all.
+- ``index.html``: one page showing it all, built with the report's page toolkit
+  (:mod:`omopso_rl.report.webpage`).
 
 Each file is written whole under a temporary name and renamed into place.
 """
