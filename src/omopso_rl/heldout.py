@@ -28,12 +28,13 @@ from pathlib import Path
 import numpy as np
 
 from .errors import UserError
-from .evaluation import DEFAULT_ENGINE, EvaluationSettings, evaluate
-from .policies import PolicySpec
+from .evaluation import EvaluationSettings, evaluate
+from .runconfig import RunConfig
 from .runfolder import RunRecord, load_run, update_held_out
 from .seeding import call_seed, derive_seed, episode_reset_seed, evaluation_seed
+from .settings import DEFAULTS
 
-DEFAULT_EPISODES = 10
+DEFAULT_EPISODES = DEFAULTS.held_out_episodes
 SEED_KEY = "held-out"
 
 
@@ -107,19 +108,8 @@ def evaluate_held_out(
 def settings_of(config: dict, workers: int = 1) -> EvaluationSettings:
     """The training evaluation settings of a run, from its config.json."""
     try:
-        return EvaluationSettings(
-            env_id=config["env_id"],
-            episodes=int(config["episodes"]),
-            hidden=tuple(int(h) for h in config["hidden"]),
-            activation=str(config["activation"]),
-            max_episode_steps=config.get("max_episode_steps"),
-            gamma=float(config.get("gamma", 1.0)),
-            engine=config.get("engine") or DEFAULT_ENGINE,
-            workers=workers,
-            # the run's own architecture (head, observation normalisation) where it has one
-            policy=PolicySpec.from_dict(config["policy"]) if "policy" in config else None,
-        )
-    except (KeyError, TypeError, ValueError) as error:
+        return RunConfig.of(config).evaluation_settings(workers=workers)
+    except ValueError as error:
         raise UserError(f"config.json lacks a run setting: {error}") from None
 
 

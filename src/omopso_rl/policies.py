@@ -36,6 +36,7 @@ import gymnasium as gym
 import numpy as np
 
 from .errors import UserError
+from .settings import DEFAULTS, SETTINGS
 
 ACTIVATIONS: dict[str, Callable[[np.ndarray], np.ndarray]] = {
     "tanh": np.tanh,
@@ -62,8 +63,8 @@ class PolicySpec:
     obs_dim: int
     action_type: str  # "discrete" or "continuous"
     action_dim: int  # number of actions (discrete) or action components (continuous)
-    hidden: tuple[int, ...] = (4, 4, 4)
-    activation: str = "tanh"
+    hidden: tuple[int, ...] = DEFAULTS.hidden
+    activation: str = DEFAULTS.activation
     action_low: tuple[float, ...] = ()
     action_high: tuple[float, ...] = ()
     head: str = "sigmoid"  # continuous actions: "sigmoid" (the paper's) or "clip"
@@ -79,8 +80,7 @@ class PolicySpec:
             raise UserError(
                 f"unknown activation {self.activation!r}; choose one of {', '.join(ACTIVATIONS)}"
             )
-        if any(int(h) < 1 for h in self.hidden):
-            raise UserError(f"hidden layer sizes must be positive, got {self.hidden}")
+        SETTINGS["hidden"].check(self.hidden)
         if self.head not in HEADS:
             raise UserError(f"unknown action head {self.head!r}; choose one of {', '.join(HEADS)}")
         if self.obs_clip is not None and not self.obs_clip > 0:
@@ -91,8 +91,8 @@ class PolicySpec:
         cls,
         observation_space: gym.Space,
         action_space: gym.Space,
-        hidden: tuple[int, ...] = (4, 4, 4),
-        activation: str = "tanh",
+        hidden: tuple[int, ...] = DEFAULTS.hidden,
+        activation: str = DEFAULTS.activation,
     ) -> PolicySpec:
         """The spec for a Box observation space and a Discrete or Box action space."""
         if not isinstance(observation_space, gym.spaces.Box):

@@ -12,36 +12,12 @@ import numpy as np
 from pymoo.core.problem import Problem
 
 from .envs import check_env_id, describe, objective_names
-from .errors import UserError
-from .evaluation import DEFAULT_ENGINE, EvaluationSettings, evaluate
+from .evaluation import EvaluationSettings, evaluate
 from .policies import PolicySpec
 from .seeding import call_seed
+from .settings import DEFAULTS, RunSettings, check_bounds
 
-# The largest magnitude of a weight bound: sums and differences of weights (velocities,
-# mutation steps) stay finite far beyond it.
-MAX_BOUND = 1e100
-
-
-def check_bounds(bounds) -> tuple[float, float]:
-    """``bounds`` as two finite floats ``low < high`` within ``±MAX_BOUND``, or a one-line
-    UserError."""
-    try:
-        low, high = bounds
-    except (TypeError, ValueError):
-        raise UserError(f"bounds must be a pair [low, high], got {bounds!r}") from None
-    for value in (low, high):
-        if isinstance(value, bool) or not isinstance(value, int | float | np.floating):
-            raise UserError(f"bounds must be two numbers, got {bounds!r}")
-    if not (np.isfinite(low) and np.isfinite(high)):
-        raise UserError(f"bounds must be finite, got {list(bounds)!r}")
-    if not low < high:
-        raise UserError(f"bounds must satisfy low < high, got {list(bounds)!r}")
-    if max(abs(low), abs(high)) > MAX_BOUND:
-        raise UserError(
-            f"bounds must lie within ±{MAX_BOUND:g} (the search's differences of weights "
-            f"overflow beyond), got {list(bounds)!r}"
-        )
-    return float(low), float(high)
+__all__ = ["MORLProblem", "check_bounds", "make_problem"]
 
 
 class MORLProblem(Problem):
@@ -50,7 +26,7 @@ class MORLProblem(Problem):
     def __init__(
         self,
         settings: EvaluationSettings,
-        bounds: tuple[float, float] = (-1.0, 1.0),
+        bounds: tuple[float, float] = DEFAULTS.bounds,
         seed: int = 0,
     ) -> None:
         low, high = check_bounds(bounds)
@@ -93,27 +69,26 @@ class MORLProblem(Problem):
 
 def make_problem(
     env_id: str,
-    hidden: tuple[int, ...] = (4, 4, 4),
-    episodes: int = 5,
-    bounds: tuple[float, float] = (-1.0, 1.0),
+    hidden: tuple[int, ...] = DEFAULTS.hidden,
+    episodes: int = DEFAULTS.episodes,
+    bounds: tuple[float, float] = DEFAULTS.bounds,
     *,
     seed: int = 0,
     engine: str | None = None,
     workers: int = 1,
     max_episode_steps: int | None = None,
-    activation: str = "tanh",
-    gamma: float = 1.0,
+    activation: str = DEFAULTS.activation,
+    gamma: float = DEFAULTS.gamma,
 ) -> MORLProblem:
     """A pymoo Problem for any registered MO-Gymnasium id (``n_var`` = number of weights)."""
     check_env_id(env_id)
-    settings = EvaluationSettings(
-        env_id=env_id,
+    run = RunSettings(
         episodes=episodes,
-        hidden=tuple(int(h) for h in hidden),
+        hidden=tuple(hidden),
         activation=activation,
         max_episode_steps=max_episode_steps,
         gamma=gamma,
-        engine=engine or DEFAULT_ENGINE,
-        workers=workers,
+        engine=engine,
     )
+    settings = EvaluationSettings.of(run, env_id, workers=workers)
     return MORLProblem(settings, bounds=bounds, seed=seed)

@@ -13,17 +13,18 @@ import shutil
 import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TypeGuard
 
 import numpy as np
 
 from .errors import UserError
+from .evaluation import DEFAULT_ENGINE, EvaluationSettings
 from .outputs import (  # what a run folder holds is declared with the other folders' kinds
     PARTIAL_MARK,
     RUN_FILES,
     move_into_place,
 )
 from .policies import OPTIONAL_FIELDS, PolicySpec
+from .runconfig import RunConfig, read_config
 from .testproblems import DECISION_VECTOR
 
 HISTORY_COLUMNS = (
@@ -70,21 +71,16 @@ class RunRecord:
         engine: str | None = None,
         workers: int = 1,
         max_episode_steps: int | None = None,
-    ):
+    ) -> EvaluationSettings:
         """Settings that evaluate this run's policies as the run did (its episode cap, its
-        discount and its policy architecture, whatever algorithm trained them)."""
-        from .evaluation import DEFAULT_ENGINE, EvaluationSettings
-
+        discount and its policy architecture, whatever algorithm trained them) on ``engine``
+        (default: the default engine)."""
         assert self.policy is not None, "a test problem's run has no policies to evaluate"
-        return EvaluationSettings(
-            env_id=self.env_id,
+        return RunConfig.of(self.config).evaluation_settings(
             episodes=episodes,
-            hidden=self.policy.hidden,
-            activation=self.policy.activation,
-            max_episode_steps=max_episode_steps or self.config.get("max_episode_steps"),
-            gamma=float(self.config.get("gamma", 1.0)),
             engine=engine or DEFAULT_ENGINE,
             workers=workers,
+            max_episode_steps=max_episode_steps,
             policy=self.policy,
         )
 
@@ -338,10 +334,7 @@ def load_run(path: str | Path) -> RunRecord:
         n_var = config.get("n_var") if policy is None else policy.n_weights
         if len(weights) != len(front) or weights.shape[1] != n_var:
             raise ValueError("policies.npz does not match front.csv")
-        for key in ("env_id", "algorithm", "seed"):
-            if key not in config:
-                raise ValueError(f"config.json has no {key!r}")
-        check_config(config, names, policy, policies_env)
+        read_config(config, names, policy, policies_env)
         held_out = _read_held_out(path, config, names, front)
     except UserError:
         raise
@@ -370,83 +363,6 @@ def require_policies(record: RunRecord, command: str) -> PolicySpec:
             "front.csv holds the exact objectives)"
         )
     return record.policy
-
-
-def _is_int(value: object) -> TypeGuard[int]:
-    return isinstance(value, int) and not isinstance(value, bool)
-
-
-def check_config(
-    config: dict, names: list[str], policy: PolicySpec | None, policies_env: str | None = None
-) -> None:
-    """Raise a ValueError naming the first value of ``config`` that is of the wrong type or
-    out of range, or that disagrees with front.csv (``names``) or policies.npz."""
-    if not isinstance(config, dict):
-        raise ValueError("config.json does not hold an object")
-    if not isinstance(config["env_id"], str) or not isinstance(config["algorithm"], str):
-        raise ValueError("config.json: env_id and algorithm must be strings")
-    if not _is_int(config["seed"]) or config["seed"] < 0:
-        raise ValueError(
-            f"config.json: seed must be a non-negative integer, got {config['seed']!r}"
-        )
-    trial = config.get("trial")
-    if trial is not None and (not _is_int(trial) or trial < 0):
-        raise ValueError(f"config.json: trial must be a non-negative integer, got {trial!r}")
-    gamma = config.get("gamma", 1.0)
-    if isinstance(gamma, bool) or not isinstance(gamma, int | float) or not 0 <= gamma <= 1:
-        raise ValueError(f"config.json: gamma must be a number in [0, 1], got {gamma!r}")
-    steps = config.get("max_episode_steps")
-    if steps is not None and (not _is_int(steps) or steps < 1):
-        raise ValueError(
-            f"config.json: max_episode_steps must be a positive integer or null, got {steps!r}"
-        )
-    for key in ("pop_size", "generations", "episodes"):
-        value = config.get(key, 1)
-        if not _is_int(value) or value < 0:
-            raise ValueError(f"config.json: {key} must be a non-negative integer, got {value!r}")
-    if "held_out" in config:
-        held_out = config["held_out"]
-        episodes = held_out.get("episodes") if isinstance(held_out, dict) else None
-        seed = held_out.get("seed") if isinstance(held_out, dict) else None
-        if not _is_int(episodes) or episodes < 1 or (seed is not None and not _is_int(seed)):
-            raise ValueError(
-                "config.json: held_out must be an object with a positive integer episodes "
-                f"and an integer seed, got {held_out!r}"
-            )
-    if "study" in config and not isinstance(config["study"], dict):
-        raise ValueError(f"config.json: study must be an object, got {config['study']!r}")
-    if policies_env is not None and policies_env != config["env_id"]:
-        raise ValueError(
-            f"config.json names env_id {config['env_id']!r}, policies.npz {policies_env!r}"
-        )
-    if "objective_names" in config and list(config["objective_names"]) != list(names):
-        raise ValueError(
-            f"config.json names objectives {config['objective_names']!r}, front.csv {names!r}"
-        )
-    if policy is None:  # a test problem's decision vectors: no network to compare with
-        if any(key in config for key in ("hidden", "activation", "policy")):
-            raise ValueError(
-                "config.json describes a policy but policies.npz holds decision vectors"
-            )
-        return
-    # A policy trained elsewhere (PGMORL's: optional fields in "policy") has its own
-    # architecture; "hidden" and "activation" are then the job's settings, checked by "policy".
-    own = not any(key in config.get("policy", {}) for key in OPTIONAL_FIELDS)
-    if own and "hidden" in config and list(config["hidden"]) != list(policy.hidden):
-        raise ValueError(
-            f"config.json names hidden {config['hidden']!r}, policies.npz {list(policy.hidden)!r}"
-        )
-    if own and "activation" in config and config["activation"] != policy.activation:
-        raise ValueError(
-            f"config.json names activation {config['activation']!r}, "
-            f"policies.npz {policy.activation!r}"
-        )
-    if "policy" in config and PolicySpec.from_dict(config["policy"]) != policy:
-        raise ValueError("config.json's policy architecture differs from policies.npz's")
-    if "n_var" in config and config["n_var"] != policy.n_weights:
-        raise ValueError(
-            f"config.json names n_var {config['n_var']!r}, policies.npz has {policy.n_weights}"
-        )
 
 
 # The settings every run of one study shares (a report compares runs only under them).

@@ -19,7 +19,7 @@ from __future__ import annotations
 import platform
 import time
 from collections.abc import Callable
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass
 from importlib.metadata import PackageNotFoundError, version
 
 import numpy as np
@@ -27,70 +27,36 @@ from pymoo.core.problem import Problem
 
 from .algorithms.registry import check_algorithm, check_settings, kind, make_algorithm, run_adapter
 from .archive import non_dominated
+from .envs import check_env_id
 from .errors import UserError
-from .evaluation import DEFAULT_ENGINE
-from .heldout import DEFAULT_EPISODES, evaluate_held_out
+from .evaluation import DEFAULT_ENGINE, EvaluationSettings, check_engine
+from .heldout import evaluate_held_out
 from .pairing import avoided_calls, evaluation_basis, initial_population, pairing_entry, start_from
-from .problem import check_bounds, make_problem
+from .policies import PolicySpec
+from .problem import make_problem
+from .resources import check_memory
+from .runconfig import new_config
 from .runfolder import HISTORY_COLUMNS, RunRecord, place_held_out
 from .seeding import derive_seed, evaluation_seed
+from .settings import RunDefinition
 from .testproblems import TEST_PROBLEMS, TestProblem, is_test_problem
 
 
 @dataclass(frozen=True)
-class RunSpec:
-    """Everything that defines a run; the paper's settings are the defaults."""
-
-    env_id: str
-    algorithm: str = "omopso"
-    pop_size: int = 20
-    generations: int = 100  # iterations after the initial population (the paper's g_max)
-    episodes: int = 5
-    seed: int = 0
-    max_episode_steps: int | None = None
-    hidden: tuple[int, ...] = (4, 4, 4)
-    activation: str = "tanh"
-    bounds: tuple[float, float] = (-1.0, 1.0)
-    gamma: float = 1.0
-    engine: str | None = None
-    workers: int = 1
-    algorithm_options: dict = field(default_factory=dict)
-    trial: int | None = None
-    held_out_episodes: int = DEFAULT_EPISODES  # episodes of the held-out evaluation; 0: none
-    trial_seed: int | None = None  # a paired study's trial seed (omopso_rl.pairing); None: unpaired
+class RunSpec(RunDefinition):
+    """Everything that defines a run; the paper's settings are the defaults (each setting,
+    its default and its range: :mod:`omopso_rl.settings`)."""
 
     def check(self) -> None:
-        """Raise a one-line UserError for any setting of the wrong type or out of range."""
+        """Raise a one-line UserError for any setting of the wrong type or out of range, an
+        unknown algorithm or an unknown engine."""
         check_algorithm(self.algorithm)
-        for name in ("pop_size", "generations", "episodes", "seed", "workers", "held_out_episodes"):
-            value = getattr(self, name)
-            if not isinstance(value, int | np.integer) or isinstance(value, bool):
-                raise UserError(f"{name} must be an integer, got {value!r}")
-        if self.pop_size < 2:
-            raise UserError(f"pop_size must be at least 2, got {self.pop_size}")
-        if self.generations < 0:
-            raise UserError(f"generations must be at least 0, got {self.generations}")
-        if self.episodes < 1:
-            raise UserError(f"episodes must be at least 1, got {self.episodes}")
-        if self.held_out_episodes < 0:
-            raise UserError(f"held_out_episodes must be at least 0, got {self.held_out_episodes}")
-        if not 0 <= self.seed < 2**63:
-            raise UserError(f"seed must lie in [0, 2**63), got {self.seed}")
-        if self.trial_seed is not None and (
-            not isinstance(self.trial_seed, int | np.integer)
-            or isinstance(self.trial_seed, bool)
-            or not 0 <= self.trial_seed < 2**63
-        ):
-            raise UserError(f"trial_seed must be an integer in [0, 2**63), got {self.trial_seed!r}")
-        check_bounds(self.bounds)
+        super().check()
+        check_engine(self.engine or DEFAULT_ENGINE)
 
     def check_settings(self) -> None:
         """Every check a run makes before its first evaluation, made now (one line each),
         and whether it fits in memory (:meth:`check_resources`)."""
-        from .envs import check_env_id
-        from .evaluation import EvaluationSettings
-        from .policies import PolicySpec
-
         self.check()
         if is_test_problem(self.env_id):  # no environment, no network, no episodes
             if kind(self.algorithm) == "run":
@@ -103,24 +69,13 @@ class RunSpec:
             make_algorithm(self.algorithm, self.pop_size, n_obj, dict(self.algorithm_options))
             return
         check_env_id(self.env_id)
-        EvaluationSettings(
-            env_id=self.env_id,
-            episodes=self.episodes,
-            hidden=self.hidden,
-            activation=self.activation,
-            max_episode_steps=self.max_episode_steps,
-            gamma=self.gamma,
-            engine=self.engine or DEFAULT_ENGINE,
-            workers=self.workers,
-        )
+        EvaluationSettings.of(self, self.env_id, workers=self.workers)
         PolicySpec(1, "continuous", 1, self.hidden, self.activation)  # checks both
         self.check_resources()  # before building the algorithm, which may be large too
         check_settings(self.algorithm, self)  # a pymoo Algorithm is built; an adapter checks
 
     def check_resources(self) -> None:
         """Raise a one-line UserError if this run cannot fit in the available memory."""
-        from .resources import check_memory
-
         check_memory(self)
 
 
@@ -231,21 +186,15 @@ def run(spec: RunSpec, progress: Progress | None = None) -> RunRecord:
         if progress is not None:
             progress(row)
         generation += 1
-    engine = spec.engine or DEFAULT_ENGINE
-    config = {
-        **asdict(spec),
-        "engine": engine,
-        "hidden": list(spec.hidden),
-        "bounds": list(spec.bounds),
-        "objective_names": problem.objective_names,
-        "n_var": problem.n_var,
-        "policy": None if minimise else problem.policy_spec.to_dict(),
-        "versions": package_versions(),
-        "warnings": run_warnings(problem.counts()),
-        "evaluation_calls": problem.n_calls,
-    }
-    del config["held_out_episodes"]  # the "held_out" entry records it
-    del config["trial_seed"]  # the "paired" entry records it
+    config = new_config(
+        spec,
+        objective_names=problem.objective_names,
+        n_var=problem.n_var,
+        policy=None if minimise else problem.policy_spec.to_dict(),
+        versions=package_versions(),
+        warnings=run_warnings(problem.counts()),
+        evaluation_calls=problem.n_calls,
+    )
     if spec.trial_seed is not None:
         config["paired"] = pairing_entry(spec, shared, problem.n_calls)
         if minimise:  # a test problem has no episodes

@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import hashlib
 import sys
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from . import jobs
@@ -30,12 +30,11 @@ from .envs import check_env_id
 from .errors import UserError
 from .evaluation import DEFAULT_ENGINE, ENGINES
 from .executors import EXECUTORS, JobFailure, make_executor, report_progress
-from .heldout import DEFAULT_EPISODES as DEFAULT_HELD_OUT_EPISODES
 from .pairing import trial_seed
-from .problem import check_bounds
 from .runner import RunSpec
 from .runner import run as run_spec
 from .seeding import derive_seed
+from .settings import RUN_SETTINGS, RunSettings, checked, recorded
 from .testproblems import is_test_problem
 
 if sys.version_info >= (3, 11):
@@ -48,8 +47,9 @@ FAILURES_FILE = jobs.FAILURES_FILE
 BUDGETS_FILE = jobs.BUDGETS_FILE
 BUDGET_COLUMNS = ("env", "algorithm", "trial", *jobs.BUDGET_FIELDS)
 
-# The TOML schema: section -> key -> (expected type, description of that type).
-_INT, _FLOAT, _STR = (int,), (int, float), (str,)
+# The TOML schema: section -> key -> (expected type, description of that type); the [run]
+# table's is the declaration of the run settings (omopso_rl.settings).
+_INT, _STR = (int,), (str,)
 SCHEMA: dict[str, dict[str, tuple[tuple[type, ...], str]]] = {
     "study": {
         "name": (_STR, "a string"),
@@ -59,18 +59,7 @@ SCHEMA: dict[str, dict[str, tuple[tuple[type, ...], str]]] = {
         "trials": (_INT, "an integer"),
         "paired": ((bool,), "true or false"),
     },
-    "run": {
-        "pop_size": (_INT, "an integer"),
-        "generations": (_INT, "an integer"),
-        "episodes": (_INT, "an integer"),
-        "max_episode_steps": (_INT, "an integer"),
-        "hidden": ((list,), "a list of layer sizes"),
-        "activation": (_STR, "a string"),
-        "bounds": ((list,), "a list [low, high]"),
-        "gamma": (_FLOAT, "a number"),
-        "engine": (_STR, "a string"),
-        "held_out_episodes": (_INT, "an integer"),
-    },
+    "run": {name: setting.schema for name, setting in RUN_SETTINGS.items()},
     "execution": {
         "workers": (_INT, "an integer"),
         "executor": (_STR, "a string"),
@@ -100,24 +89,15 @@ class Job:
 
 
 @dataclass(frozen=True)
-class Study:
-    """The resolved settings of a study."""
+class Study(RunSettings):
+    """The resolved settings of a study: its own, and the run settings its jobs share
+    (:class:`~omopso_rl.settings.RunSettings`, keyword-only)."""
 
     name: str
     seed: int
     environments: tuple[str, ...]
     algorithms: tuple[str, ...]
     trials: int
-    pop_size: int = 20
-    generations: int = 100
-    episodes: int = 5
-    max_episode_steps: int | None = None
-    hidden: tuple[int, ...] = (4, 4, 4)
-    activation: str = "tanh"
-    bounds: tuple[float, float] = (-1.0, 1.0)
-    gamma: float = 1.0
-    engine: str = DEFAULT_ENGINE
-    held_out_episodes: int = DEFAULT_HELD_OUT_EPISODES
     algorithm_options: dict[str, dict] = field(default_factory=dict)
     paired: bool = False
     # Execution: where and how wide the jobs run; never changes a result.
@@ -129,20 +109,23 @@ class Study:
 
     def identity(self) -> dict:
         """Every setting that decides a result (the content of ``study.json``'s ``identity``)."""
-        data = asdict(self)
-        for key in ("workers", "executor", "address", "engine_given", "held_out_given"):
-            data.pop(key)
-        data["environments"] = list(self.environments)
-        data["algorithms"] = list(self.algorithms)
-        data["hidden"] = list(self.hidden)
-        data["bounds"] = list(self.bounds)
+        data: dict = {
+            "name": self.name,
+            "seed": self.seed,
+            "environments": list(self.environments),
+            "algorithms": list(self.algorithms),
+            "trials": self.trials,
+        }
+        for name, value in self.shared().items():
+            if recorded(name, value):
+                data[name] = list(value) if isinstance(value, tuple) else value
         data["algorithm_options"] = {
             name: dict(self.algorithm_options[name])
             for name in self.algorithms
             if self.algorithm_options.get(name)
         }
-        if not self.paired:  # an unpaired study keeps the identity it had before pairing existed
-            del data["paired"]
+        if self.paired:  # an unpaired study keeps the identity it had before pairing existed
+            data["paired"] = True
         return data
 
     def jobs(self) -> list[Job]:
@@ -165,21 +148,12 @@ class Study:
         return RunSpec(
             env_id=job.env_id,
             algorithm=job.algorithm,
-            pop_size=self.pop_size,
-            generations=self.generations,
-            episodes=self.episodes,
             seed=job.seed,
-            max_episode_steps=self.max_episode_steps,
-            hidden=self.hidden,
-            activation=self.activation,
-            bounds=self.bounds,
-            gamma=self.gamma,
-            engine=self.engine,
             workers=1,
             algorithm_options=dict(self.algorithm_options.get(job.algorithm, {})),
             trial=job.trial,
-            held_out_episodes=self.held_out_episodes,
             trial_seed=job.trial_seed,
+            **self.shared(),
         )
 
 
@@ -295,26 +269,11 @@ def build_study(data: dict, source: str = "study file", overrides: dict | None =
         raise UserError(f"{source}: study.trials must be at least 1, got {head['trials']}")
     if head["seed"] < 0:
         raise UserError(f"{source}: study.seed must be non-negative, got {head['seed']}")
-    hidden = run.get("hidden", [4, 4, 4])
-    if not hidden or not all(isinstance(h, int) and not isinstance(h, bool) for h in hidden):
-        raise UserError(f"{source}: run.hidden must be a list of positive integers")
-    if min(hidden) < 1:
-        raise UserError(f"{source}: run.hidden must be a list of positive integers")
-    bounds = run.get("bounds", [-1.0, 1.0])
-    if len(bounds) != 2 or not all(
-        isinstance(b, int | float) and not isinstance(b, bool) for b in bounds
-    ):
-        raise UserError(f"{source}: run.bounds must be [low, high], two numbers, got {bounds}")
     try:
-        check_bounds(bounds)
+        settings = checked(run, "run")
     except UserError as error:
-        raise UserError(f"{source}: run.{error}") from None
-    gamma = run.get("gamma", 1.0)
-    if not 0 <= gamma <= 1:  # also refuses nan
-        raise UserError(f"{source}: run.gamma must lie in [0, 1], got {gamma}")
+        raise UserError(f"{source}: {error}") from None
     engine = run.get("engine")
-    if engine is not None and engine not in ENGINES:
-        raise UserError(f"{source}: unknown engine {engine!r}; choose one of {', '.join(ENGINES)}")
     executor, workers = check_execution(source, execution)
     options = data.get("algorithm_options", {})
     study = Study(
@@ -323,16 +282,6 @@ def build_study(data: dict, source: str = "study file", overrides: dict | None =
         environments=environments,
         algorithms=algorithms,
         trials=head["trials"],
-        pop_size=run.get("pop_size", 20),
-        generations=run.get("generations", 100),
-        episodes=run.get("episodes", 5),
-        max_episode_steps=run.get("max_episode_steps"),
-        hidden=tuple(hidden),
-        activation=run.get("activation", "tanh"),
-        bounds=(float(bounds[0]), float(bounds[1])),
-        gamma=float(gamma),
-        engine=engine or DEFAULT_ENGINE,
-        held_out_episodes=run.get("held_out_episodes", DEFAULT_HELD_OUT_EPISODES),
         algorithm_options={name: dict(options.get(name, {})) for name in algorithms},
         paired=head.get("paired", False),
         workers=workers,
@@ -340,6 +289,7 @@ def build_study(data: dict, source: str = "study file", overrides: dict | None =
         address=execution.get("address"),
         engine_given=engine is not None,
         held_out_given="held_out_episodes" in run,
+        **{**settings, "engine": engine or DEFAULT_ENGINE},
     )
     _check_run_settings(study, source)
     return study

@@ -3,13 +3,19 @@
 from __future__ import annotations
 
 import argparse
+import json
 import math
 import signal
 import sys
 import threading
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from pathlib import Path
-from typing import TypeVar
+from typing import Any, TypeVar
+
+from ..errors import UserError
+from ..evaluation import DEFAULT_ENGINE, ENGINES
+from ..resources import usable_cores
+from ..settings import SETTINGS, Setting
 
 T = TypeVar("T")
 
@@ -51,45 +57,11 @@ def comma_items(text: str, what: str) -> list[str]:
     return items
 
 
-def int_tuple(text: str) -> tuple[int, ...]:
-    """``"4,4,4"`` -> ``(4, 4, 4)``."""
-    items = comma_items(text, "integers")
-    try:
-        values = tuple(int(v) for v in items)
-    except ValueError:
-        raise argparse.ArgumentTypeError(
-            f"expected comma-separated integers, got {text!r}"
-        ) from None
-    if not values or min(values) < 1:
-        raise argparse.ArgumentTypeError(f"expected positive layer sizes, got {text!r}")
-    return values
-
-
-def float_pair(text: str) -> tuple[float, float]:
-    """``"-1,1"`` -> ``(-1.0, 1.0)``; both finite."""
-    try:
-        low, high = (float(v) for v in text.split(","))
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected LOW,HIGH, got {text!r}") from None
-    if not (math.isfinite(low) and math.isfinite(high)):
-        raise argparse.ArgumentTypeError(f"expected finite LOW,HIGH, got {text!r}")
-    if not low < high:
-        raise argparse.ArgumentTypeError(f"expected LOW < HIGH, got {text!r}")
-    return low, high
-
-
 def _float(text: str) -> float:
     try:
         return float(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
-
-
-def unit_float(text: str) -> float:
-    value = _float(text)
-    if not 0.0 <= value <= 1.0:
-        raise argparse.ArgumentTypeError(f"must lie in [0, 1], got {text!r}")
-    return value
 
 
 def open_unit_float(text: str) -> float:
@@ -110,7 +82,6 @@ def positive_float(text: str) -> float:
 
 def frame_size(text: str) -> tuple[int, int]:
     """``"320x240"`` -> ``(320, 240)`` (see :func:`omopso_rl.render.parse_size`)."""
-    from ..errors import UserError
     from ..render import parse_size
 
     try:
@@ -119,10 +90,54 @@ def frame_size(text: str) -> tuple[int, int]:
         raise argparse.ArgumentTypeError(str(error)) from None
 
 
+def _type_name(setting: Setting) -> str:
+    """The kind of value an option takes, named as the other options' types are."""
+    if setting.kind == "int":
+        return "non_negative_int" if not setting.minimum else "positive_int"
+    if setting.kind == "number":
+        return "unit_float" if (setting.minimum, setting.maximum) == (0, 1) else "number"
+    return {"sizes": "int_tuple", "bounds": "float_pair"}.get(setting.kind, setting.kind)
+
+
+def setting_type(setting: Setting) -> Callable[[str], Any]:
+    """The argparse type of a run setting: its value parsed and checked by its declaration."""
+
+    def parse(text: str) -> Any:
+        try:
+            return setting.parse(text)
+        except UserError as error:
+            raise argparse.ArgumentTypeError(str(error)) from None
+
+    parse.__name__ = _type_name(setting)
+    return parse
+
+
+def add_setting_option(
+    parser: argparse.ArgumentParser,
+    setting: Setting,
+    *,
+    names: Iterable[str] | None = None,
+    restrict: bool = False,
+    study: bool = False,
+) -> None:
+    """The option of a declared run setting (:mod:`omopso_rl.settings`): ``names`` fills in
+    the ``{choices}`` of its help (and, with ``restrict``, are its only values). ``study``:
+    an override of a study file's value, None by default."""
+    names = list(names or ())
+    text = setting.help.format(choices=", ".join(names))
+    default = "the file's, else " + setting.default_text if study else setting.default_text
+    parser.add_argument(
+        setting.option,
+        type=str if setting.kind == "name" else setting_type(setting),
+        choices=names if restrict else None,
+        default=None if study else setting.default,
+        metavar=setting.metavar,
+        help=f"{text} (default: {default})",
+    )
+
+
 def key_value(text: str) -> tuple[str, object]:
     """``"epsilon=0.01"`` -> ``("epsilon", 0.01)``; values parsed as JSON where they can be."""
-    import json
-
     key, sep, value = text.partition("=")
     if not sep or not key.strip():
         raise argparse.ArgumentTypeError(f"expected KEY=VALUE, got {text!r}")
@@ -132,17 +147,8 @@ def key_value(text: str) -> tuple[str, object]:
         return key.strip(), value
 
 
-def add_engine_options(parser: argparse.ArgumentParser, max_steps_default=None) -> None:
-    """``--engine``, ``--workers`` and ``--max-episode-steps``."""
-    from ..evaluation import DEFAULT_ENGINE, ENGINES
-    from ..resources import usable_cores
-
-    parser.add_argument(
-        "--engine",
-        choices=sorted(ENGINES),
-        default=None,
-        help=f"evaluation engine: {', '.join(sorted(ENGINES))} (default: {DEFAULT_ENGINE})",
-    )
+def add_workers_option(parser: argparse.ArgumentParser) -> None:
+    """``--workers``: evaluation threads (None: all cores)."""
     parser.add_argument(
         "--workers",
         type=positive_int,
@@ -150,9 +156,21 @@ def add_engine_options(parser: argparse.ArgumentParser, max_steps_default=None) 
         help="evaluation threads; results do not depend on it; more than the cores are "
         f"capped (default: all cores, {usable_cores()} here)",
     )
+
+
+def add_engine_options(parser: argparse.ArgumentParser, max_steps_default=None) -> None:
+    """``--engine``, ``--workers`` and ``--max-episode-steps`` (for replaying a run's
+    policies: a run's own options are :func:`add_setting_option`'s)."""
+    parser.add_argument(
+        "--engine",
+        choices=sorted(ENGINES),
+        default=None,
+        help=f"evaluation engine: {', '.join(sorted(ENGINES))} (default: {DEFAULT_ENGINE})",
+    )
+    add_workers_option(parser)
     parser.add_argument(
         "--max-episode-steps",
-        type=positive_int,
+        type=setting_type(SETTINGS["max_episode_steps"]),
         default=max_steps_default,
         help="cap every episode at N steps (default: the environment's time limit)",
     )

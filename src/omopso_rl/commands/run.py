@@ -5,21 +5,26 @@ from __future__ import annotations
 import argparse
 import sys
 
-from .common import (
-    add_engine_options,
-    float_pair,
-    int_tuple,
-    key_value,
-    non_negative_int,
-    positive_int,
-    unit_float,
-)
+from ..algorithms.registry import ALGORITHMS
+from ..evaluation import ENGINES
+from ..outputs import RUN_FOLDER, check_output
+from ..policies import ACTIVATIONS
+from ..progress import RunProgress
+from ..resources import cap_workers
+from ..runfolder import write_run
+from ..runner import RunSpec
+from ..runner import run as run_spec
+from ..settings import SETTINGS
+from .common import add_setting_option, add_workers_option, key_value
+
+
+def registry_names() -> dict[str, tuple[list[str], bool]]:
+    """setting -> (the names of the registry that owns its values, whether only they may be
+    given on the command line)."""
+    return {"activation": (list(ACTIVATIONS), False), "engine": (sorted(ENGINES), True)}
 
 
 def add_parser(subparsers) -> None:
-    from ..algorithms.registry import ALGORITHMS
-    from ..policies import ACTIVATIONS
-
     parser = subparsers.add_parser(
         "run",
         help="train a Pareto set of policies on one environment",
@@ -37,52 +42,11 @@ def add_parser(subparsers) -> None:
         help=f"one of {', '.join(ALGORITHMS)} (default: %(default)s), or a factory "
         "package.module:function (docs/extending.md)",
     )
-    parser.add_argument(
-        "--pop-size",
-        type=positive_int,
-        default=20,
-        help="swarm/population size (default: %(default)s)",
-    )
-    parser.add_argument(
-        "--generations",
-        type=non_negative_int,
-        default=100,
-        help="iterations after the initial population, the paper's g_max (default: %(default)s)",
-    )
-    parser.add_argument(
-        "--episodes",
-        type=positive_int,
-        default=5,
-        help="episodes per evaluation (default: %(default)s)",
-    )
-    parser.add_argument(
-        "--seed", type=non_negative_int, default=0, help="fixes every result (default: %(default)s)"
-    )
-    parser.add_argument(
-        "--hidden",
-        type=int_tuple,
-        default=(4, 4, 4),
-        metavar="N,N,...",
-        help="hidden layer sizes (default: 4,4,4)",
-    )
-    parser.add_argument(
-        "--activation",
-        default="tanh",
-        help=f"hidden activation: {', '.join(ACTIVATIONS)} (default: %(default)s)",
-    )
-    parser.add_argument(
-        "--bounds",
-        type=float_pair,
-        default=(-1.0, 1.0),
-        metavar="LOW,HIGH",
-        help="weight bounds, finite (default: -1,1)",
-    )
-    parser.add_argument(
-        "--gamma",
-        type=unit_float,
-        default=1.0,
-        help="discount factor of returns, in [0, 1] (default: %(default)s)",
-    )
+    names = registry_names()
+    for setting in SETTINGS.values():  # every declared setting that has a help text
+        if setting.help:
+            choices, restrict = names.get(setting.name, ([], False))
+            add_setting_option(parser, setting, names=choices, restrict=restrict)
     parser.add_argument(
         "--option",
         type=key_value,
@@ -92,14 +56,7 @@ def add_parser(subparsers) -> None:
         help="algorithm option, e.g. --option epsilon=0.01 (repeatable; docs/algorithm.md and "
         "docs/study.md list them; default: none)",
     )
-    parser.add_argument(
-        "--held-out-episodes",
-        type=non_negative_int,
-        default=10,
-        help="episodes of the held-out evaluation of the final set, on seeds no training "
-        "episode used (0: none; default 10)",
-    )
-    add_engine_options(parser)
+    add_workers_option(parser)
     parser.add_argument("--out", required=True, help="run folder to write (required)")
     parser.add_argument(
         "--force", action="store_true", help="replace an existing run folder (only a run folder)"
@@ -109,31 +66,14 @@ def add_parser(subparsers) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..outputs import RUN_FOLDER, check_output
-    from ..progress import RunProgress
-    from ..resources import cap_workers
-    from ..runfolder import write_run
-    from ..runner import RunSpec
-    from ..runner import run as run_spec
-
     out = check_output(args.out, RUN_FOLDER, args.force)
     workers, note = cap_workers(args.workers, "--workers")
     spec = RunSpec(
         env_id=args.env,
         algorithm=args.algorithm,
-        pop_size=args.pop_size,
-        generations=args.generations,
-        episodes=args.episodes,
-        seed=args.seed,
-        max_episode_steps=args.max_episode_steps,
-        hidden=tuple(args.hidden),
-        activation=args.activation,
-        bounds=tuple(args.bounds),
-        gamma=args.gamma,
-        engine=args.engine,
         workers=workers,
         algorithm_options=dict(args.option),
-        held_out_episodes=args.held_out_episodes,
+        **{name: getattr(args, name) for name, s in SETTINGS.items() if s.help},
     )
     spec.check_settings()
     if note:

@@ -3,18 +3,25 @@
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
-from .common import comma_items, non_negative_int, positive_int, report_failures
+from ..algorithms.registry import ALGORITHMS
+from ..outputs import STUDY_FOLDER, check_output
+from ..settings import SETTINGS
+from ..study import BUDGETS_FILE, FAILURES_FILE, budget_table, load_study, run_study
+from .common import add_setting_option, comma_items, positive_int, report_failures
+from .run import registry_names
 
 
 def _names(text: str) -> list[str]:
     return comma_items(text, "names")
 
 
-def add_parser(subparsers) -> None:
-    from ..algorithms.registry import ALGORITHMS
-    from ..evaluation import ENGINES
+# The run settings that a study option overrides (declared with study_option).
+OVERRIDES = [setting for setting in SETTINGS.values() if setting.study_option]
 
+
+def add_parser(subparsers) -> None:
     parser = subparsers.add_parser(
         "study",
         help="run a whole comparison study (resumable)",
@@ -41,32 +48,10 @@ def add_parser(subparsers) -> None:
         type=positive_int,
         help="trials per environment and algorithm (default: the file's)",
     )
-    parser.add_argument(
-        "--generations",
-        type=non_negative_int,
-        help="iterations after the initial population (default: the file's, else 100)",
-    )
-    parser.add_argument(
-        "--episodes",
-        type=positive_int,
-        help="episodes per evaluation (default: the file's, else 5)",
-    )
-    parser.add_argument(
-        "--max-episode-steps",
-        type=positive_int,
-        help="cap every episode at N steps (default: the file's, else the time limit)",
-    )
-    parser.add_argument(
-        "--engine",
-        choices=sorted(ENGINES),
-        help=f"evaluation engine: {', '.join(sorted(ENGINES))} (default: the file's, else fast)",
-    )
-    parser.add_argument(
-        "--held-out-episodes",
-        type=non_negative_int,
-        help="episodes of each run's held-out evaluation of its final set, 0: none "
-        "(default: the file's, else 10)",
-    )
+    names = registry_names()
+    for setting in OVERRIDES:
+        choices, restrict = names.get(setting.name, ([], False))
+        add_setting_option(parser, setting, names=choices, restrict=restrict, study=True)
     parser.add_argument(
         "--workers",
         type=positive_int,
@@ -86,22 +71,13 @@ def add_parser(subparsers) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from pathlib import Path
-
-    from ..outputs import STUDY_FOLDER, check_output
-    from ..study import BUDGETS_FILE, FAILURES_FILE, budget_table, load_study, run_study
-
     check_output(args.out, STUDY_FOLDER)
 
     overrides = {
         "environments": args.envs,
         "algorithms": args.algorithms,
         "trials": args.trials,
-        "generations": args.generations,
-        "episodes": args.episodes,
-        "max_episode_steps": args.max_episode_steps,
-        "engine": args.engine,
-        "held_out_episodes": args.held_out_episodes,
+        **{setting.name: getattr(args, setting.name) for setting in OVERRIDES},
         "workers": args.workers,
         "executor": args.executor,
         "address": args.address,

@@ -22,8 +22,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..envs import check_env_id
 from ..errors import UserError
 from ..policies import PolicySpec
+from ..resources import usable_cores
+from ..settings import DEFAULTS, SETTINGS, RunSettings
 
 # Return given, per objective, to an episode whose simulation diverged.
 DIVERGED_RETURN = -1.0e6
@@ -58,12 +61,12 @@ class EvaluationSettings:
     """How policies are evaluated on one environment (shared by every call of a problem)."""
 
     env_id: str
-    episodes: int = 5
-    hidden: tuple[int, ...] = (4, 4, 4)
-    activation: str = "tanh"
-    max_episode_steps: int | None = None
-    gamma: float = 1.0
-    engine: str = "fast"
+    episodes: int = DEFAULTS.episodes
+    hidden: tuple[int, ...] = DEFAULTS.hidden
+    activation: str = DEFAULTS.activation
+    max_episode_steps: int | None = DEFAULTS.max_episode_steps
+    gamma: float = DEFAULTS.gamma
+    engine: str = DEFAULTS.engine or "fast"
     workers: int = 1
     # The policy architecture; None: an MLP of ``hidden`` and ``activation`` with the paper's
     # head, built from the environment's spaces. Given, e.g. for policies trained elsewhere
@@ -71,16 +74,31 @@ class EvaluationSettings:
     policy: PolicySpec | None = None
 
     def __post_init__(self) -> None:
-        if self.episodes < 1:
-            raise UserError(f"episodes must be at least 1, got {self.episodes}")
-        if self.max_episode_steps is not None and self.max_episode_steps < 1:
-            raise UserError(f"max_episode_steps must be at least 1, got {self.max_episode_steps}")
-        if not 0.0 <= self.gamma <= 1.0:
-            raise UserError(f"the discount factor gamma must lie in [0, 1], got {self.gamma}")
-        if self.workers < 1:
-            raise UserError(f"workers must be at least 1, got {self.workers}")
-        if self.engine not in ENGINES:
-            raise UserError(f"unknown engine {self.engine!r}; choose one of {', '.join(ENGINES)}")
+        for name in ("episodes", "max_episode_steps", "gamma", "workers"):
+            SETTINGS[name].check(getattr(self, name))
+        check_engine(self.engine)
+
+    @classmethod
+    def of(
+        cls,
+        run: RunSettings,
+        env_id: str,
+        *,
+        workers: int = 1,
+        policy: PolicySpec | None = None,
+    ) -> EvaluationSettings:
+        """The evaluation settings of a run with the settings ``run`` on ``env_id``."""
+        return cls(
+            env_id=env_id,
+            episodes=run.episodes,
+            hidden=tuple(int(h) for h in run.hidden),
+            activation=run.activation,
+            max_episode_steps=run.max_episode_steps,
+            gamma=run.gamma,
+            engine=run.engine or DEFAULT_ENGINE,
+            workers=workers,
+            policy=policy,
+        )
 
     def policy_spec(self, observation_space, action_space) -> PolicySpec:
         """The architecture of the evaluated policies on an environment with these spaces."""
@@ -120,7 +138,13 @@ def _fast_engine(settings: EvaluationSettings, weights: np.ndarray, seed: int) -
 
 # name -> engine; other engines register themselves here.
 ENGINES: dict[str, Engine] = {"gym": _gym_engine, "fast": _fast_engine}
-DEFAULT_ENGINE = "fast"
+DEFAULT_ENGINE: str = DEFAULTS.engine or "fast"
+
+
+def check_engine(name: str) -> None:
+    """A one-line UserError unless ``name`` is a registered engine."""
+    if name not in ENGINES:
+        raise UserError(f"unknown engine {name!r}; choose one of {', '.join(ENGINES)}")
 
 
 def evaluate(settings: EvaluationSettings, weights: np.ndarray, seed: int) -> Evaluation:
@@ -133,34 +157,30 @@ def evaluate_policies(
     env_id: str,
     weights: np.ndarray,
     *,
-    episodes: int = 5,
+    episodes: int = DEFAULTS.episodes,
     seed: int = 0,
     engine: str | None = None,
     workers: int | None = None,
     max_episode_steps: int | None = None,
-    hidden: tuple[int, ...] = (4, 4, 4),
-    activation: str = "tanh",
-    gamma: float = 1.0,
+    hidden: tuple[int, ...] = DEFAULTS.hidden,
+    activation: str = DEFAULTS.activation,
+    gamma: float = DEFAULTS.gamma,
 ) -> np.ndarray:
     """Mean vector returns, shape (n_policies, n_objectives), in reward units.
 
     ``workers``: evaluation threads, by default all usable cores (as the CLI); the returns do
     not depend on it.
     """
-    from ..envs import check_env_id
-    from ..resources import usable_cores
-
     check_env_id(env_id)
-    if workers is None:
-        workers = usable_cores()
-    settings = EvaluationSettings(
-        env_id=env_id,
+    run = RunSettings(
         episodes=episodes,
         hidden=tuple(hidden),
         activation=activation,
         max_episode_steps=max_episode_steps,
         gamma=gamma,
-        engine=engine or DEFAULT_ENGINE,
-        workers=workers,
+        engine=engine,
+    )
+    settings = EvaluationSettings.of(
+        run, env_id, workers=usable_cores() if workers is None else workers
     )
     return evaluate(settings, weights, seed).mean_returns

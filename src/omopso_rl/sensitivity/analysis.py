@@ -1,10 +1,7 @@
-"""The design (SALib's samplers), the responses of the runs, and the indices (SALib's analysers).
+"""The responses of a sensitivity analysis's runs and its indices (SALib's analysers).
 
-- Design: Morris trajectories (``SALib.sample.morris``, ``trajectories`` of them on ``levels``
-  grid levels, ``(k + 1) · trajectories`` points) or Saltelli's extension of the Sobol'
-  sequence (``SALib.sample.sobol``, first and total order, ``(k + 2) · samples`` points), both
-  seeded from the analysis seed. Integer parameters are rounded when a run is made; the
-  analysers get the design as drawn.
+- Design: drawn by :mod:`.design` (integer parameters are rounded when a run is made; the
+  analysers get the design as drawn).
 - Responses, per problem: every final set of the analysis (all algorithms, design points and
   replicates) on held-out returns where every run of the problem has them (training returns
   otherwise, e.g. on a test problem), as maximised objectives. Their union gives the HV bounds
@@ -20,19 +17,18 @@
 
 from __future__ import annotations
 
-import math
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from ..errors import UserError
 from ..indicators import bounded_hypervolume, igd_plus, non_dominated, reference_front
+from ..report.numbers import environment_bounds
 from ..runfolder import RunRecord, load_run
 from ..seeding import derive_seed
 from ..testproblems import maximised
-from .settings import Job, Sensitivity
+from .model import Job, Sensitivity
 
 RESPONSES = ("hv", "igd_plus")
 CONFIDENCE = 0.95
@@ -40,69 +36,6 @@ RESAMPLES = 1000
 SALIB_MORRIS = ("mu_star", "mu_star_conf", "sigma", "mu")
 MORRIS_COLUMNS = (*SALIB_MORRIS, "noise_floor")
 SOBOL_COLUMNS = ("S1", "S1_conf", "ST", "ST_conf")
-
-
-# The largest design and the most jobs an analysis may have: each design point is a whole run
-# (per algorithm, problem and replicate), and the design is drawn and checked before any runs.
-MAX_DESIGN_POINTS = 20_000
-MAX_JOBS = 200_000
-
-
-def design_points(sensitivity: Sensitivity) -> int:
-    """Rows of the design, known before drawing it: ``(k + 1) · trajectories`` (Morris) or
-    ``(k + 2) · samples`` (Sobol', first and total order) for ``k`` parameters."""
-    k = len(sensitivity.parameters)
-    if sensitivity.method == "morris":
-        return (k + 1) * sensitivity.trajectories
-    return (k + 2) * sensitivity.samples
-
-
-def check_design_size(sensitivity: Sensitivity, source: str) -> None:
-    """Refuse, naming the file and the key, a design or a set of jobs too large to draw, check
-    and run (before anything is drawn)."""
-    k = len(sensitivity.parameters)
-    points = design_points(sensitivity)
-    key, per = (
-        ("trajectories", f"{k + 1} per trajectory")
-        if sensitivity.method == "morris"
-        else ("samples", f"{k + 2} per sample")
-    )
-    if points > MAX_DESIGN_POINTS:
-        raise UserError(
-            f"{source}: sensitivity.{key} = {getattr(sensitivity, key)} makes a design of "
-            f"{points:,} points ({per} for {k} parameters), more than the "
-            f"{MAX_DESIGN_POINTS:,} an analysis may have; use fewer {key}"
-        )
-    counts = (len(sensitivity.algorithms), len(sensitivity.problems), sensitivity.replicates)
-    jobs = points * math.prod(counts)
-    if jobs > MAX_JOBS:
-        raise UserError(
-            f"{source}: sensitivity.replicates = {sensitivity.replicates} makes {jobs:,} runs "
-            f"({points:,} design points × {counts[0]} algorithms × {counts[1]} problems × "
-            f"{counts[2]} replicates), more than the {MAX_JOBS:,} an analysis may have; use "
-            f"fewer replicates, problems or {key}"
-        )
-
-
-def draw_design(sensitivity: Sensitivity, source: str = "sensitivity file") -> np.ndarray:
-    """The design matrix (points × parameters) of the analysis's method, seeded, once its size
-    is checked (:func:`check_design_size`, ``source`` naming the file)."""
-    check_design_size(sensitivity, source)
-    problem = sensitivity.salib_problem
-    seed = derive_seed(sensitivity.seed, "design")
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        if sensitivity.method == "morris":
-            from SALib.sample import morris
-
-            design = morris.sample(
-                problem, sensitivity.trajectories, num_levels=sensitivity.levels, seed=seed
-            )
-        else:
-            from SALib.sample import sobol
-
-            design = sobol.sample(problem, sensitivity.samples, calc_second_order=False, seed=seed)
-    return np.asarray(design, dtype=np.float64)
 
 
 def index_columns(method: str) -> tuple[str, ...]:
@@ -160,8 +93,6 @@ def final_set(record, returns: str) -> np.ndarray:
 
 def compute_responses(sensitivity: Sensitivity, out: Path) -> Responses:
     """HV and IGD+ of every finished run of the analysis (see the module docstring)."""
-    from ..report.numbers import environment_bounds
-
     out = Path(out)
     records: dict[Job, RunRecord] = {}
     missing: list[Job] = []

@@ -4,39 +4,39 @@ The file names the algorithms, the problems with their run budgets, the paramete
 ranges, the method and its size, and the replicate seeds (docs/sensitivity.md). Every mistake
 is one line naming the file, raised before anything runs: an unknown key, algorithm, problem
 or parameter, a range that is not ``[low, high]``, an integer parameter whose range holds no
-integer, an end of a range (or a point of the design) that the algorithm refuses.
-
-A parameter is a run setting (``pop_size``, an integer), an algorithm option (``c1``,
-``mutation_probability``, ...), or one element of an option that is a pair: ``inertia.start``
-and ``inertia.end`` (also written ``.low`` / ``.high``: the first and second element) change
-one end of OMOPSO's inertia and keep the other at the algorithm's value. A scalar given for a
-pair option (``c1`` for OMOPSO-RL+, whose default is the range (1.5, 2.5)) makes it a constant.
+integer, an end of a range (or a point of the design) that the algorithm refuses
+(:mod:`.checks`). What the file resolves to is :mod:`.model`'s; its design is :mod:`.design`'s.
 """
 
 from __future__ import annotations
 
-import json
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import replace
 from pathlib import Path
 
-import numpy as np
-
-from ..algorithms.registry import check_algorithm, folder_name, kind, make_algorithm
+from ..algorithms.registry import check_algorithm, kind
 from ..envs import check_env_id, describe
 from ..errors import UserError
-from ..evaluation import DEFAULT_ENGINE, ENGINES
-from ..heldout import DEFAULT_EPISODES as DEFAULT_HELD_OUT_EPISODES
 from ..runner import RunSpec
-from ..seeding import derive_seed
+from ..settings import checked
 from ..study import SCHEMA as STUDY_SCHEMA
 from ..study import check_algorithm_options, check_execution, check_table, load_toml
 from ..testproblems import TEST_PROBLEMS, is_test_problem
 from ..testproblems import n_objectives as test_problem_objectives
+from .checks import algorithm_defaults, check_design, check_ends, resolve_pairs
+from .design import draw_design
+from .model import ELEMENTS, METHODS, RUN_PARAMETERS, Job, Parameter, Sensitivity, generations_for
 
-METHODS = ("morris", "sobol")
-ELEMENTS = {"start": 0, "low": 0, "end": 1, "high": 1}
-RUN_PARAMETERS = ("pop_size",)  # run settings that may be parameters (all integers)
+__all__ = [
+    "RUN_PARAMETERS",
+    "SCHEMA",
+    "Job",
+    "Parameter",
+    "Sensitivity",
+    "build",
+    "load",
+    "parse",
+]
 
 _INT, _STR = (int,), (str,)
 SCHEMA: dict[str, dict[str, tuple[tuple[type, ...], str]]] = {
@@ -57,197 +57,6 @@ SCHEMA: dict[str, dict[str, tuple[tuple[type, ...], str]]] = {
     "execution": STUDY_SCHEMA["execution"],
 }
 SECTIONS = (*SCHEMA, "problems", "parameters", "algorithm_options")
-
-
-@dataclass(frozen=True)
-class Parameter:
-    """One input of the analysis: a range, and what it sets (a run setting or an option)."""
-
-    name: str  # as written: "c1", "inertia.start", "pop_size"
-    low: float
-    high: float
-    integer: bool = False
-
-    @property
-    def option(self) -> str:
-        return self.name.split(".")[0]
-
-    @property
-    def element(self) -> int | None:
-        parts = self.name.split(".")
-        return ELEMENTS[parts[1]] if len(parts) == 2 else None
-
-    def value(self, x: float) -> float | int:
-        """The value a run gets for the design value ``x`` (integers rounded, half to even)."""
-        if self.integer:
-            return int(min(max(round(float(x)), math.ceil(self.low)), math.floor(self.high)))
-        return float(x)
-
-    def identity(self) -> dict:
-        return {"name": self.name, "low": self.low, "high": self.high, "integer": self.integer}
-
-
-@dataclass(frozen=True)
-class Job:
-    """One run of the analysis: a design point's replicate on one problem, by one algorithm."""
-
-    algorithm: str
-    problem: str
-    point: int
-    replicate: int
-    seed: int
-
-    @property
-    def label(self) -> str:
-        return f"{self.problem} {self.algorithm} point {self.point} replicate {self.replicate}"
-
-    def folder(self, out: Path) -> Path:
-        return (
-            Path(out)
-            / "runs"
-            / self.problem
-            / folder_name(self.algorithm)
-            / f"point_{self.point:04d}"
-            / f"replicate_{self.replicate:02d}"
-        )
-
-
-@dataclass(frozen=True)
-class Sensitivity:
-    """The resolved settings of a sensitivity analysis (``design`` filled in by the sampler)."""
-
-    name: str
-    seed: int
-    algorithms: tuple[str, ...]
-    problems: tuple[str, ...]
-    parameters: tuple[Parameter, ...]
-    runs: dict[str, dict]  # problem -> run settings (RunSpec fields)
-    method: str = "morris"
-    replicates: int = 1
-    trajectories: int = 10
-    levels: int = 4
-    samples: int = 64
-    algorithm_options: dict[str, dict] = field(default_factory=dict)
-    pairs: dict[str, dict[str, list[float]]] = field(default_factory=dict)  # alg -> option -> pair
-    # alg -> its own hyper-parameters as built with the fixed options (OMOPSO's dataclass), so
-    # that a change of an algorithm's defaults makes another analysis, never a mixed folder
-    algorithm_defaults: dict[str, dict] = field(default_factory=dict)
-    design: np.ndarray | None = field(default=None, compare=False)  # (points, parameters)
-    workers: int | None = None
-    executor: str = "local"
-    address: str | None = None
-
-    @property
-    def names(self) -> list[str]:
-        return [p.name for p in self.parameters]
-
-    @property
-    def salib_problem(self) -> dict:
-        """The problem definition SALib's samplers and analysers take."""
-        return {
-            "num_vars": len(self.parameters),
-            "names": self.names,
-            "bounds": [[p.low, p.high] for p in self.parameters],
-        }
-
-    @property
-    def size(self) -> int:
-        """Trajectories (Morris) or base samples (Sobol)."""
-        return self.trajectories if self.method == "morris" else self.samples
-
-    def identity(self) -> dict:
-        """Every setting that decides a result, the design included (as its SHA-256)."""
-        import hashlib
-
-        data = {
-            "name": self.name,
-            "seed": self.seed,
-            "algorithms": list(self.algorithms),
-            "problems": list(self.problems),
-            "parameters": [p.identity() for p in self.parameters],
-            "runs": {problem: dict(self.runs[problem]) for problem in self.problems},
-            "method": self.method,
-            "replicates": self.replicates,
-            "algorithm_options": {
-                a: dict(self.algorithm_options.get(a, {})) for a in self.algorithms
-            },
-            "pairs": {a: dict(self.pairs.get(a, {})) for a in self.algorithms},
-            "algorithm_defaults": {
-                a: dict(self.algorithm_defaults.get(a, {})) for a in self.algorithms
-            },
-        }
-        if self.method == "morris":
-            data.update(trajectories=self.trajectories, levels=self.levels)
-        else:
-            data["samples"] = self.samples
-        if self.design is not None:
-            data["design_sha256"] = hashlib.sha256(
-                np.ascontiguousarray(self.design, dtype=np.float64).tobytes()
-            ).hexdigest()
-        return json.loads(json.dumps(data))  # as stored: tuples become lists
-
-    def options_at(self, algorithm: str, row) -> tuple[int, dict]:
-        """``(pop_size, algorithm options)`` of ``algorithm`` at the design row ``row``."""
-        pop_size = self.runs[self.problems[0]]["pop_size"]
-        options = dict(self.algorithm_options.get(algorithm, {}))
-        for parameter, x in zip(self.parameters, row, strict=True):
-            value = parameter.value(x)
-            if parameter.option in RUN_PARAMETERS:
-                pop_size = value
-            elif parameter.element is None:
-                options[parameter.option] = value
-            else:
-                pair = list(options.get(parameter.option, self.pairs[algorithm][parameter.option]))
-                pair[parameter.element] = value
-                options[parameter.option] = pair
-        return pop_size, options
-
-    def jobs(self) -> list[Job]:
-        """Every job, algorithm by algorithm, then replicate by replicate (a stopped analysis
-        holds whole algorithms and replicates first)."""
-        if self.design is None:
-            raise ValueError("the design has not been drawn")
-        return [
-            Job(
-                algorithm,
-                problem,
-                point,
-                replicate,
-                derive_seed(self.seed, algorithm, problem, point, replicate),
-            )
-            for algorithm in self.algorithms
-            for replicate in range(self.replicates)
-            for problem in self.problems
-            for point in range(len(self.design))
-        ]
-
-    def spec(self, job: Job) -> RunSpec:
-        """The run of ``job`` (evaluation on one worker: the jobs run in parallel)."""
-        settings = dict(self.runs[job.problem])
-        assert self.design is not None  # a job comes from jobs(), of a drawn design
-        pop_size, options = self.options_at(job.algorithm, self.design[job.point])
-        settings["pop_size"] = pop_size
-        evaluations = settings.pop("evaluations")
-        if evaluations is not None:
-            settings["generations"] = generations_for(evaluations, pop_size)
-        return RunSpec(
-            env_id=job.problem,
-            algorithm=job.algorithm,
-            seed=job.seed,
-            workers=1,
-            algorithm_options=options,
-            trial=job.replicate,
-            **settings,
-        )
-
-
-def generations_for(evaluations: int, pop_size: int) -> int:
-    """Generations after the initial one that fit ``evaluations`` with ``pop_size`` each."""
-    return evaluations // pop_size - 1
-
-
-# --------------------------------------------------------------------------------------------
-# Reading the file
 
 
 def parse(text: str, source: str = "sensitivity file") -> dict:
@@ -335,36 +144,18 @@ def _check_problem(source: str, problem: str) -> int:
 
 
 def _run_settings(source: str, where: str, run: dict) -> dict:
-    """RunSpec fields from a ``[run]``-like table (defaults: the paper's settings)."""
-    hidden = run.get("hidden", [4, 4, 4])
-    if not hidden or not all(
-        isinstance(h, int) and not isinstance(h, bool) and h > 0 for h in hidden
-    ):
-        raise UserError(f"{source}: {where}.hidden must be a list of positive integers")
-    bounds = run.get("bounds", [-1.0, 1.0])
-    if len(bounds) != 2 or not all(_number(b) for b in bounds) or not bounds[0] < bounds[1]:
-        raise UserError(f"{source}: {where}.bounds must be [low, high] with low < high")
-    engine = run.get("engine", DEFAULT_ENGINE)
-    if engine not in ENGINES:
-        raise UserError(f"{source}: unknown engine {engine!r}; choose one of {', '.join(ENGINES)}")
+    """RunSpec fields from a ``[run]``-like table (defaults: the paper's settings), with the
+    budget ``evaluations`` (None: the generations are given)."""
     if "evaluations" in run and "generations" in run:
         raise UserError(f"{source}: {where} gives both generations and evaluations; choose one")
     evaluations = run.get("evaluations")
     if evaluations is not None and evaluations < 2:
         raise UserError(f"{source}: {where}.evaluations must be at least 2, got {evaluations}")
-    return {
-        "pop_size": run.get("pop_size", 20),
-        "evaluations": evaluations,
-        "generations": run.get("generations", 100),
-        "episodes": run.get("episodes", 5),
-        "max_episode_steps": run.get("max_episode_steps"),
-        "hidden": tuple(hidden),
-        "activation": run.get("activation", "tanh"),
-        "bounds": (float(bounds[0]), float(bounds[1])),
-        "gamma": float(run.get("gamma", 1.0)),
-        "engine": engine,
-        "held_out_episodes": run.get("held_out_episodes", DEFAULT_HELD_OUT_EPISODES),
-    }
+    try:
+        settings = checked({k: v for k, v in run.items() if k != "evaluations"}, where)
+    except UserError as error:
+        raise UserError(f"{source}: {error}") from None
+    return {"pop_size": settings.pop("pop_size"), "evaluations": evaluations, **settings}
 
 
 def _check_run(source: str, problem: str, algorithm: str, settings: dict) -> None:
@@ -377,26 +168,6 @@ def _check_run(source: str, problem: str, algorithm: str, settings: dict) -> Non
         RunSpec(env_id=problem, algorithm=algorithm, **settings).check_settings()
     except UserError as error:
         raise UserError(f"{source}: {problem}: {error}") from None
-
-
-def _construct(
-    algorithm: str, pop_size: int, n_obj: int, options: dict, evaluations: int | None = None
-) -> None:
-    """Build the algorithm, as a run would (its own checks decide what it accepts)."""
-    if pop_size < 2:
-        raise UserError(f"pop_size must be at least 2, got {pop_size}")
-    if evaluations is not None and pop_size > evaluations:
-        raise UserError(f"pop_size {pop_size} exceeds the budget of {evaluations} evaluations")
-    make_algorithm(algorithm, pop_size, n_obj, dict(options))
-
-
-def _default_pair(algorithm: str, option: str, pop_size: int, n_obj: int, options: dict):
-    """The value of the pair option ``option`` of ``algorithm`` built with ``options``."""
-    built = make_algorithm(algorithm, pop_size, n_obj, dict(options))
-    value = getattr(getattr(built, "parameters", built), option, None)
-    if isinstance(value, tuple | list) and len(value) == 2 and all(_number(v) for v in value):
-        return [float(v) for v in value]
-    return None
 
 
 def build(
@@ -504,119 +275,12 @@ def build(
         executor=executor,
         address=execution.get("address"),
     )
-    sensitivity = _resolve_pairs(sensitivity, source, n_obj)
-    sensitivity = replace(sensitivity, algorithm_defaults=_algorithm_defaults(sensitivity))
-    _check_ends(sensitivity, source, n_obj)
-    from .analysis import draw_design
-
+    sensitivity = resolve_pairs(sensitivity, source, n_obj)
+    sensitivity = replace(sensitivity, algorithm_defaults=algorithm_defaults(sensitivity))
+    check_ends(sensitivity, source, n_obj)
     sensitivity = replace(sensitivity, design=draw_design(sensitivity, source))
-    _check_design(sensitivity, source, n_obj)
+    check_design(sensitivity, source, n_obj)
     return sensitivity
-
-
-def _resolve_pairs(sensitivity: Sensitivity, source: str, n_obj: dict[str, int]) -> Sensitivity:
-    """Each algorithm's value of every pair option that a parameter addresses by element."""
-    pop_size = sensitivity.runs[sensitivity.problems[0]]["pop_size"]
-    objectives = next(iter(n_obj.values()))
-    pairs: dict[str, dict[str, list[float]]] = {}
-    for algorithm in sensitivity.algorithms:
-        pairs[algorithm] = {}
-        fixed = sensitivity.algorithm_options[algorithm]
-        for parameter in sensitivity.parameters:
-            if parameter.element is None or parameter.option in pairs[algorithm]:
-                continue
-            where = f"{source}: parameters.{parameter.name}"
-            try:
-                pair = _default_pair(algorithm, parameter.option, pop_size, objectives, fixed)
-                if pair is None:  # an unknown option says so; a known one is no pair
-                    _construct(algorithm, pop_size, objectives, {**fixed, parameter.option: 0.0})
-            except UserError as error:
-                raise UserError(f"{where}: {error}") from None
-            if pair is None:
-                raise UserError(
-                    f"{where}: {parameter.option} of {algorithm} is not a pair of numbers; "
-                    "give the whole option as the parameter"
-                )
-            pairs[algorithm][parameter.option] = pair
-    return replace(sensitivity, pairs=pairs)
-
-
-def _smallest_budget(sensitivity: Sensitivity) -> int | None:
-    budgets = [r["evaluations"] for r in sensitivity.runs.values() if r["evaluations"] is not None]
-    return min(budgets) if budgets else None
-
-
-def _json_value(value):
-    """A hyper-parameter's value as JSON holds it (tuples as lists, ±inf and NaN as text)."""
-    if isinstance(value, tuple | list):
-        return [_json_value(v) for v in value]
-    if isinstance(value, float) and not math.isfinite(value):
-        return str(value)
-    if isinstance(value, np.generic):
-        return value.item()
-    return value
-
-
-def _algorithm_defaults(sensitivity: Sensitivity) -> dict[str, dict]:
-    """Each algorithm's own hyper-parameters, built with its fixed options (where it has a
-    dataclass of them, as OMOPSO does)."""
-    import dataclasses
-
-    pop_size = sensitivity.runs[sensitivity.problems[0]]["pop_size"]
-    found = {}
-    for algorithm in sensitivity.algorithms:
-        options = sensitivity.algorithm_options.get(algorithm, {})
-        built = make_algorithm(algorithm, pop_size, 2, dict(options))
-        own = getattr(built, "parameters", None)
-        if dataclasses.is_dataclass(own):
-            found[algorithm] = {
-                f.name: _json_value(getattr(own, f.name)) for f in dataclasses.fields(own)
-            }
-        else:
-            found[algorithm] = {}
-    return found
-
-
-def _describe_row(sensitivity: Sensitivity, row) -> str:
-    return ", ".join(
-        f"{p.name}={p.value(x):g}" for p, x in zip(sensitivity.parameters, row, strict=True)
-    )
-
-
-def _check_ends(sensitivity: Sensitivity, source: str, n_obj: dict[str, int]) -> None:
-    """Build each algorithm at both ends of each parameter's range, the others at default."""
-    budget = _smallest_budget(sensitivity)
-    for algorithm in sensitivity.algorithms:
-        for parameter in sensitivity.parameters:
-            for end, x in (("low", parameter.low), ("high", parameter.high)):
-                alone = replace(sensitivity, parameters=(parameter,))
-                pop_size, options = alone.options_at(algorithm, [x])
-                for objectives in sorted(set(n_obj.values())):
-                    try:
-                        _construct(algorithm, pop_size, objectives, options, budget)
-                    except UserError as error:
-                        raise UserError(
-                            f"{source}: parameters.{parameter.name} = "
-                            f"[{parameter.low:g}, {parameter.high:g}]: {algorithm} refuses its "
-                            f"{end} end {parameter.value(x):g}: {error}"
-                        ) from None
-
-
-def _check_design(sensitivity: Sensitivity, source: str, n_obj: dict[str, int]) -> None:
-    """Build each algorithm at every point of the design, for every number of objectives."""
-    budget = _smallest_budget(sensitivity)
-    assert sensitivity.design is not None  # drawn before it is checked
-    for algorithm in sensitivity.algorithms:
-        for point, row in enumerate(sensitivity.design):
-            pop_size, options = sensitivity.options_at(algorithm, row)
-            for objectives in sorted(set(n_obj.values())):
-                try:
-                    _construct(algorithm, pop_size, objectives, options, budget)
-                except UserError as error:
-                    raise UserError(
-                        f"{source}: design point {point} ({_describe_row(sensitivity, row)}) "
-                        f"is refused by {algorithm}: {error}"
-                    ) from None
 
 
 def load(path: str | Path, overrides: dict | None = None) -> Sensitivity:
