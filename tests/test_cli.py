@@ -82,7 +82,7 @@ def test_existing_run_folder_is_never_overwritten_silently(tmp_path):
     [
         (["run", "--env", "mo-nothing-v0", "--out", "{tmp}/x"], "unknown environment"),
         (["run", "--algorithm", "pso", "--out", "{tmp}/x"], "unknown algorithm"),
-        (["run", "--pop-size", "0", "--out", "{tmp}/x"], "positive integer"),
+        (["run", "--pop-size", "0", "--out", "{tmp}/x"], "pop_size must be at least 2"),
         (["run", "--episodes", "two", "--out", "{tmp}/x"], "not an integer"),
         (["run", "--gamma", "1.5", "--out", "{tmp}/x"], "[0, 1]"),
         (["run", "--option", "nonsense=1", "--generations", "0", "--out", "{tmp}/x"], "option"),

@@ -253,7 +253,7 @@ def test_a_design_too_large_is_refused_before_it_is_drawn(tmp_path, capsys, chan
 
 @pytest.mark.slow
 def test_design_points_are_known_before_drawing(tmp_path):
-    from omopso_rl.sensitivity.analysis import design_points
+    from omopso_rl.sensitivity.design import design_points
 
     for change in ("trajectories = 3", 'method = "sobol"\nsamples = 4'):
         sensitivity = load(write(tmp_path, SENSITIVITY.replace("trajectories = 2", change), "s"))

@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+from SALib.analyze import morris, sobol
 
 from ..indicators import bounded_hypervolume, igd_plus, non_dominated, reference_front
 from ..report.numbers import environment_bounds
@@ -193,8 +194,6 @@ def _indices(sensitivity: Sensitivity, Y: np.ndarray, seed: int) -> dict[str, np
     with warnings.catch_warnings(), np.errstate(all="ignore"):
         warnings.simplefilter("ignore")
         if sensitivity.method == "morris":
-            from SALib.analyze import morris
-
             result = morris.analyze(
                 problem,
                 sensitivity.design,
@@ -205,8 +204,6 @@ def _indices(sensitivity: Sensitivity, Y: np.ndarray, seed: int) -> dict[str, np
                 seed=seed,
             )
         else:
-            from SALib.analyze import sobol
-
             result = sobol.analyze(
                 problem,
                 Y,
