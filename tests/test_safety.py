@@ -560,10 +560,10 @@ def _edited_copy(run_folder: Path, tmp_path: Path, **changes) -> Path:
     ("changes", "fragment"),
     [
         ({"gamma": "x"}, "gamma must be a number in [0, 1]"),
-        ({"max_episode_steps": "abc"}, "max_episode_steps must be a positive integer"),
+        ({"max_episode_steps": "abc"}, "max_episode_steps must be an integer, got 'abc'"),
         ({"env_id": "mo-swimmer-v4"}, "config.json names env_id 'mo-swimmer-v4', policies.npz"),
         ({"hidden": [3, 3]}, "config.json names hidden"),
-        ({"seed": -1}, "seed must be a non-negative integer"),
+        ({"seed": -1}, "seed must be at least 0, got -1"),
     ],
 )
 def test_evaluate_checks_a_hand_edited_config(tmp_path, capsys, run_folder, changes, fragment):

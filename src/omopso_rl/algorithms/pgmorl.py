@@ -27,7 +27,7 @@ import numpy as np
 from .. import envs
 from ..archive import non_dominated
 from ..errors import UserError
-from ..evaluation import DEFAULT_ENGINE, EvaluationSettings, evaluate
+from ..evaluation import EvaluationSettings, evaluate
 from ..heldout import evaluate_held_out
 from ..pairing import avoided_calls, evaluation_basis, pairing_entry
 from ..policies import PolicySpec
@@ -386,14 +386,9 @@ class _Recorder:
         self.policy = policy
         self.budget_steps = budget_steps
         self.progress = progress
-        self.settings = EvaluationSettings(
-            env_id=spec.env_id,
-            episodes=spec.episodes,
-            max_episode_steps=spec.max_episode_steps,
-            gamma=spec.gamma,
-            engine=spec.engine or DEFAULT_ENGINE,
-            workers=spec.workers,
-            policy=policy,
+        # the job's evaluation settings; its own architecture (``policy``) replaces the MLP
+        self.settings = EvaluationSettings.of(
+            spec, spec.env_id, workers=spec.workers, policy=policy
         )
         self.seed = evaluation_seed(evaluation_basis(spec))  # our calls' seeds, as a MORLProblem's
         self.ours = _Counts()
@@ -504,7 +499,7 @@ def _deterministic_torch(seed: int):
 def run(spec, progress=None) -> RunRecord:
     """Run morl-baselines' PGMORL for ``spec`` and return its record (docs/pgmorl.md)."""
     check(spec)
-    from ..runner import package_versions
+    from ..runner import new_config, package_versions
 
     os.environ.setdefault("WANDB_MODE", "disabled")  # never used (log=False); never contacted
     PGMORL = _recording_pgmorl()
@@ -563,7 +558,7 @@ def run(spec, progress=None) -> RunRecord:
             algo.env.close()
             eval_env.close()
     config = {
-        **asdict(spec),
+        **new_config(spec),  # the run's settings as every run records them
         "engine": recorder.settings.engine,
         # the job's settings, as for every job of a study; the policies' own architecture
         # (64-64, clip head, observation normalisation) is "policy"
@@ -586,8 +581,6 @@ def run(spec, progress=None) -> RunRecord:
         "versions": {**package_versions(), **_versions()},
         "evaluation_calls": recorder.round,  # ours: one per round (held-out seeds avoid them)
     }
-    del config["held_out_episodes"]  # the "held_out" entry records it
-    del config["trial_seed"]  # the "paired" entry records it
     if spec.trial_seed is not None:  # its own networks: only the episodes are shared
         config["paired"] = pairing_entry(spec, False, recorder.round)
     held_out = None
