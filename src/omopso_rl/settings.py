@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, fields
+from functools import cache
 from typing import Any
 
 import numpy as np
@@ -206,7 +207,7 @@ _PARSERS = {
 }
 
 
-def _declare(kind: str, default: Any, help: str = "", **more: Any) -> Any:
+def declare(kind: str, default: Any, help: str = "", **more: Any) -> Any:
     """A dataclass field that carries its :class:`Setting` (a job's own: keyword-only)."""
     setting = Setting(kind, default, help, **more)
     return field(default=default, kw_only=True, metadata={"setting": setting})
@@ -216,19 +217,20 @@ def _declare(kind: str, default: Any, help: str = "", **more: Any) -> Any:
 class RunSettings:
     """The settings a study's jobs share (its ``[run]`` table); the paper's are the defaults.
 
-    The order of the fields is the order of study.json's identity and of config.json.
+    The order of the fields is the order of study.json's identity (config.json's is
+    :mod:`omopso_rl.runconfig`'s).
     """
 
-    pop_size: int = _declare("int", 20, "swarm/population size", minimum=2)
-    generations: int = _declare(
+    pop_size: int = declare("int", 20, "swarm/population size", minimum=2)
+    generations: int = declare(
         "int",
         100,
         "iterations after the initial population, the paper's g_max",
         minimum=0,
         study_option=True,
     )
-    episodes: int = _declare("int", 5, "episodes per evaluation", minimum=1, study_option=True)
-    max_episode_steps: int | None = _declare(
+    episodes: int = declare("int", 5, "episodes per evaluation", minimum=1, study_option=True)
+    max_episode_steps: int | None = declare(
         "int",
         None,
         "cap every episode at N steps",
@@ -237,21 +239,21 @@ class RunSettings:
         optional=True,
         study_option=True,
     )
-    hidden: tuple[int, ...] = _declare(
+    hidden: tuple[int, ...] = declare(
         "sizes", (4, 4, 4), "hidden layer sizes", shown="4,4,4", metavar="N,N,..."
     )
-    activation: str = _declare("name", "tanh", "hidden activation: {choices}")
-    bounds: tuple[float, float] = _declare(
+    activation: str = declare("name", "tanh", "hidden activation: {choices}")
+    bounds: tuple[float, float] = declare(
         "bounds", (-1.0, 1.0), "weight bounds, finite", shown="-1,1", metavar="LOW,HIGH"
     )
-    gamma: float = _declare(
+    gamma: float = declare(
         "number", 1.0, "discount factor of returns, in [0, 1]", minimum=0.0, maximum=1.0
     )
     # None: the default engine (a run records the engine it used)
-    engine: str | None = _declare(
+    engine: str | None = declare(
         "name", "fast", "evaluation engine: {choices}", optional=True, study_option=True
     )
-    held_out_episodes: int = _declare(
+    held_out_episodes: int = declare(
         "int",
         10,
         "episodes of the held-out evaluation of the final set, on seeds no training "
@@ -282,18 +284,19 @@ class RunDefinition(RunSettings):
 
     env_id: str
     algorithm: str = "omopso"
-    seed: int = _declare(
+    seed: int = declare(
         "int", 0, "fixes every result", minimum=0, maximum=SEED_LIMIT - 1, table=False
     )
-    workers: int = _declare("int", 1, minimum=1, table=False)
+    workers: int = declare("int", 1, minimum=1, table=False)
     algorithm_options: dict = field(default_factory=dict, kw_only=True)
-    trial: int | None = _declare("int", None, minimum=0, optional=True, table=False)
+    trial: int | None = declare("int", None, minimum=0, optional=True, table=False)
     # a paired study's trial seed (omopso_rl.pairing); None: unpaired
-    trial_seed: int | None = _declare(
+    trial_seed: int | None = declare(
         "int", None, minimum=0, maximum=SEED_LIMIT - 1, optional=True, table=False
     )
 
 
+@cache
 def declared(cls: type = RunDefinition) -> dict[str, Setting]:
     """name -> :class:`Setting` of every declared field of ``cls``, in declaration order."""
     return {
