@@ -6,6 +6,7 @@ import argparse
 from pathlib import Path
 
 from ..algorithms.registry import ALGORITHMS
+from ..executors import check_reachable
 from ..outputs import STUDY_FOLDER, check_output
 from ..settings import SETTINGS
 from ..study import BUDGETS_FILE, FAILURES_FILE, budget_table, load_study, run_study
@@ -84,8 +85,6 @@ def run(args: argparse.Namespace) -> int:
     }
     study = load_study(args.study_file, overrides)
     if study.address is not None:  # before the folder is opened: nothing is written
-        from ..executors import check_reachable
-
         check_reachable(study.address)
     out = Path(args.out)
     result = run_study(study, out, source=args.study_file, quiet=args.quiet)
