@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, fields
-from functools import cache
 from typing import Any
 
 import numpy as np
@@ -296,14 +295,18 @@ class RunDefinition(RunSettings):
     )
 
 
-@cache
+_DECLARED: dict[type, dict[str, Setting]] = {}
+
+
 def declared(cls: type = RunDefinition) -> dict[str, Setting]:
     """name -> :class:`Setting` of every declared field of ``cls``, in declaration order."""
-    return {
-        f.name: _named(f.metadata["setting"], f.name)
-        for f in fields(cls)
-        if "setting" in f.metadata
-    }
+    if cls not in _DECLARED:
+        _DECLARED[cls] = {
+            f.name: _named(f.metadata["setting"], f.name)
+            for f in fields(cls)
+            if "setting" in f.metadata
+        }
+    return _DECLARED[cls]
 
 
 def _named(setting: Setting, name: str) -> Setting:
