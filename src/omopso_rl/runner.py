@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import platform
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass
 from functools import partial
 from importlib.metadata import PackageNotFoundError, version
 
@@ -33,70 +33,36 @@ from pymoo.core.problem import Problem
 from .algorithms.adapter import Progress, RunContext, SearchResult
 from .algorithms.registry import Entry, check_algorithm, check_settings, lookup, make_algorithm
 from .archive import non_dominated
+from .envs import check_env_id
 from .errors import UserError
-from .evaluation import DEFAULT_ENGINE, EvaluationSettings
-from .heldout import DEFAULT_EPISODES, evaluate_held_out
+from .evaluation import DEFAULT_ENGINE, EvaluationSettings, check_engine
+from .heldout import evaluate_held_out
 from .pairing import avoided_calls, evaluation_basis, initial_population, pairing_entry, start_from
-from .problem import check_bounds, make_problem
+from .policies import PolicySpec
+from .problem import make_problem
+from .resources import check_memory
+from .runconfig import new_config
 from .runfolder import HISTORY_COLUMNS, RunRecord, place_held_out
 from .seeding import derive_seed, evaluation_seed
+from .settings import RunDefinition
 from .testproblems import TEST_PROBLEMS, TestProblem, is_test_problem
 
 
 @dataclass(frozen=True)
-class RunSpec:
-    """Everything that defines a run; the paper's settings are the defaults."""
-
-    env_id: str
-    algorithm: str = "omopso"
-    pop_size: int = 20
-    generations: int = 100  # iterations after the initial population (the paper's g_max)
-    episodes: int = 5
-    seed: int = 0
-    max_episode_steps: int | None = None
-    hidden: tuple[int, ...] = (4, 4, 4)
-    activation: str = "tanh"
-    bounds: tuple[float, float] = (-1.0, 1.0)
-    gamma: float = 1.0
-    engine: str | None = None
-    workers: int = 1
-    algorithm_options: dict = field(default_factory=dict)
-    trial: int | None = None
-    held_out_episodes: int = DEFAULT_EPISODES  # episodes of the held-out evaluation; 0: none
-    trial_seed: int | None = None  # a paired study's trial seed (omopso_rl.pairing); None: unpaired
+class RunSpec(RunDefinition):
+    """Everything that defines a run; the paper's settings are the defaults (each setting,
+    its default and its range: :mod:`omopso_rl.settings`)."""
 
     def check(self) -> None:
-        """Raise a one-line UserError for any setting of the wrong type or out of range."""
+        """Raise a one-line UserError for any setting of the wrong type or out of range, an
+        unknown algorithm or an unknown engine."""
         check_algorithm(self.algorithm)
-        for name in ("pop_size", "generations", "episodes", "seed", "workers", "held_out_episodes"):
-            value = getattr(self, name)
-            if not isinstance(value, int | np.integer) or isinstance(value, bool):
-                raise UserError(f"{name} must be an integer, got {value!r}")
-        if self.pop_size < 2:
-            raise UserError(f"pop_size must be at least 2, got {self.pop_size}")
-        if self.generations < 0:
-            raise UserError(f"generations must be at least 0, got {self.generations}")
-        if self.episodes < 1:
-            raise UserError(f"episodes must be at least 1, got {self.episodes}")
-        if self.held_out_episodes < 0:
-            raise UserError(f"held_out_episodes must be at least 0, got {self.held_out_episodes}")
-        if not 0 <= self.seed < 2**63:
-            raise UserError(f"seed must lie in [0, 2**63), got {self.seed}")
-        if self.trial_seed is not None and (
-            not isinstance(self.trial_seed, int | np.integer)
-            or isinstance(self.trial_seed, bool)
-            or not 0 <= self.trial_seed < 2**63
-        ):
-            raise UserError(f"trial_seed must be an integer in [0, 2**63), got {self.trial_seed!r}")
-        check_bounds(self.bounds)
+        super().check()
+        check_engine(self.engine or DEFAULT_ENGINE)
 
     def check_settings(self) -> None:
         """Every check a run makes before its first evaluation, made now (one line each),
         and whether it fits in memory (:meth:`check_resources`)."""
-        from .envs import check_env_id
-        from .evaluation import EvaluationSettings
-        from .policies import PolicySpec
-
         self.check()
         if is_test_problem(self.env_id):  # no environment, no network, no episodes
             if lookup(self.algorithm).trains_on_its_own:
@@ -109,24 +75,13 @@ class RunSpec:
             make_algorithm(self.algorithm, self.pop_size, n_obj, dict(self.algorithm_options))
             return
         check_env_id(self.env_id)
-        EvaluationSettings(
-            env_id=self.env_id,
-            episodes=self.episodes,
-            hidden=self.hidden,
-            activation=self.activation,
-            max_episode_steps=self.max_episode_steps,
-            gamma=self.gamma,
-            engine=self.engine or DEFAULT_ENGINE,
-            workers=self.workers,
-        )
+        EvaluationSettings.of(self, self.env_id, workers=self.workers)
         PolicySpec(1, "continuous", 1, self.hidden, self.activation)  # checks both
         self.check_resources()  # before building the algorithm, which may be large too
         check_settings(self.algorithm, self)  # a pymoo Algorithm is built; an adapter checks
 
     def check_resources(self) -> None:
         """Raise a one-line UserError if this run cannot fit in the available memory."""
-        from .resources import check_memory
-
         check_memory(self)
 
 
@@ -194,16 +149,7 @@ def context_of(spec: RunSpec, progress: Progress | None = None) -> RunContext:
     of its evaluation calls (the trial seed's in a paired study) and the trial's population."""
     evaluation = None
     if not is_test_problem(spec.env_id):
-        evaluation = EvaluationSettings(
-            env_id=spec.env_id,
-            episodes=spec.episodes,
-            hidden=tuple(int(h) for h in spec.hidden),
-            activation=spec.activation,
-            max_episode_steps=spec.max_episode_steps,
-            gamma=spec.gamma,
-            engine=spec.engine or DEFAULT_ENGINE,
-            workers=spec.workers,
-        )
+        evaluation = EvaluationSettings.of(spec, spec.env_id, workers=spec.workers)
     shared = None
     if spec.trial_seed is not None:
         shared = partial(initial_population, spec.trial_seed, spec.pop_size)
@@ -289,7 +235,7 @@ def record(spec: RunSpec, result: SearchResult) -> RunRecord:
     and, on an environment, the held-out evaluation of the final policies."""
     minimise = result.policy is None  # a test problem: decision vectors, minimised objectives
     config = {
-        **asdict(spec),
+        **new_config(spec),
         "engine": spec.engine or DEFAULT_ENGINE,
         # the job's settings, as for every job of a study; policies trained elsewhere have
         # their own architecture, in "policy"
@@ -303,8 +249,6 @@ def record(spec: RunSpec, result: SearchResult) -> RunRecord:
         **({} if result.warnings is None else {"warnings": result.warnings}),
         "evaluation_calls": result.evaluation_calls,
     }
-    del config["held_out_episodes"]  # the "held_out" entry records it
-    del config["trial_seed"]  # the "paired" entry records it
     if spec.trial_seed is not None:
         config["paired"] = pairing_entry(spec, result.shared_population, result.evaluation_calls)
         if minimise:  # a test problem has no episodes

@@ -21,6 +21,7 @@ import numpy as np
 
 from ..envs import check_env_id
 from ..resources import usable_cores
+from ..settings import DEFAULTS, RunSettings
 from . import fast_engine, gym_engine
 from .contract import (
     DEFAULT_ENGINE,
@@ -29,6 +30,7 @@ from .contract import (
     Engine,
     Evaluation,
     EvaluationSettings,
+    check_engine,
     diverged,
 )
 
@@ -39,6 +41,7 @@ __all__ = [
     "Engine",
     "Evaluation",
     "EvaluationSettings",
+    "check_engine",
     "diverged",
     "evaluate",
     "evaluate_policies",
@@ -57,14 +60,14 @@ def evaluate_policies(
     env_id: str,
     weights: np.ndarray,
     *,
-    episodes: int = 5,
+    episodes: int = DEFAULTS.episodes,
     seed: int = 0,
     engine: str | None = None,
     workers: int | None = None,
     max_episode_steps: int | None = None,
-    hidden: tuple[int, ...] = (4, 4, 4),
-    activation: str = "tanh",
-    gamma: float = 1.0,
+    hidden: tuple[int, ...] = DEFAULTS.hidden,
+    activation: str = DEFAULTS.activation,
+    gamma: float = DEFAULTS.gamma,
 ) -> np.ndarray:
     """Mean vector returns, shape (n_policies, n_objectives), in reward units.
 
@@ -72,16 +75,15 @@ def evaluate_policies(
     not depend on it.
     """
     check_env_id(env_id)
-    if workers is None:
-        workers = usable_cores()
-    settings = EvaluationSettings(
-        env_id=env_id,
+    run = RunSettings(
         episodes=episodes,
         hidden=tuple(hidden),
         activation=activation,
         max_episode_steps=max_episode_steps,
         gamma=gamma,
-        engine=engine or DEFAULT_ENGINE,
-        workers=workers,
+        engine=engine,
+    )
+    settings = EvaluationSettings.of(
+        run, env_id, workers=usable_cores() if workers is None else workers
     )
     return evaluate(settings, weights, seed).mean_returns
