@@ -21,8 +21,12 @@ from .evaluation import DEFAULT_ENGINE, EvaluationSettings
 from .outputs import (  # what a run folder holds is declared with the other folders' kinds
     PARTIAL_MARK,
     RUN_FILES,
+    RUN_FOLDER,
+    check_output,
     move_into_place,
+    writing,
 )
+from .plots import plot_front
 from .policies import OPTIONAL_FIELDS, PolicySpec
 from .runconfig import RunConfig, read_config
 from .testproblems import DECISION_VECTOR
@@ -186,16 +190,12 @@ def write_run(path: str | Path, record: RunRecord, force: bool = False) -> Path:
     complete. A failure to write (disk full, no permission) is a one-line UserError and leaves
     nothing behind.
     """
-    from .outputs import RUN_FOLDER, check_output, writing
-
     path = check_output(path, RUN_FOLDER, force)
     with writing(path):
         return _write_run(path, record)
 
 
 def _write_run(path: Path, record: RunRecord) -> Path:
-    from .plots import plot_front
-
     config_text = _config_text(record.config)
     path.parent.mkdir(parents=True, exist_ok=True)
     partial = Path(tempfile.mkdtemp(prefix=f".{path.name}{PARTIAL_MARK}", dir=path.parent))

@@ -15,6 +15,7 @@ from pymoo.core.algorithm import Algorithm
 from ..envs import describe
 from ..errors import UserError
 from .adapter import Adapter
+from .omopso import OMOPSO
 from .options import check_options as _check_options
 
 
@@ -122,16 +123,12 @@ _POSITIONAL = ("pop_size", "n_obj")
 
 def make_omopso(pop_size: int, n_obj: int, **options) -> Algorithm:
     """OMOPSO-RL with the paper's parameters unless ``options`` says otherwise."""
-    from .omopso import OMOPSO
-
     check_options("omopso", OMOPSO.__init__, options, exclude=("self", "pop_size", "output"))
     return OMOPSO(pop_size=pop_size, **options)
 
 
 def make_omopso_plus(pop_size: int, n_obj: int, **options) -> Algorithm:
     """OMOPSO-RL+ (``variant="plus"``): the paper's OMOPSO-RL with its additions switched on."""
-    from .omopso import OMOPSO
-
     exclude = ("self", "pop_size", "variant", "output")
     check_options("omopso-plus", OMOPSO.__init__, options, exclude=exclude)
     return OMOPSO(pop_size=pop_size, variant="plus", **options)
