@@ -11,11 +11,11 @@ from __future__ import annotations
 import numpy as np
 from pymoo.core.problem import Problem
 
-from .envs import check_env_id, describe, objective_names
+from .envs import describe, objective_names
 from .evaluation import EvaluationSettings, evaluate
 from .policies import PolicySpec
 from .seeding import call_seed
-from .settings import DEFAULTS, RunSettings, check_bounds
+from .settings import DEFAULTS, check_bounds
 
 __all__ = ["MORLProblem", "check_bounds", "make_problem"]
 
@@ -81,14 +81,14 @@ def make_problem(
     gamma: float = DEFAULTS.gamma,
 ) -> MORLProblem:
     """A pymoo Problem for any registered MO-Gymnasium id (``n_var`` = number of weights)."""
-    check_env_id(env_id)
-    run = RunSettings(
+    settings = EvaluationSettings.on(
+        env_id,
+        workers=workers,
         episodes=episodes,
-        hidden=tuple(hidden),
+        hidden=hidden,
         activation=activation,
         max_episode_steps=max_episode_steps,
         gamma=gamma,
         engine=engine,
     )
-    settings = EvaluationSettings.of(run, env_id, workers=workers)
     return MORLProblem(settings, bounds=bounds, seed=seed)

@@ -20,28 +20,9 @@ from typing import Any
 from .errors import UserError
 from .evaluation import DEFAULT_ENGINE, EvaluationSettings
 from .policies import OPTIONAL_FIELDS, PolicySpec
-from .settings import SETTINGS, RunDefinition, recorded
+from .settings import SETTINGS, VERSION_1_SETTINGS, RunDefinition, recorded
 
 CONFIG_VERSION = 1
-# The settings entries of version 1, in their order; a setting declared later follows them
-# where it differs from its default (omopso_rl.settings.recorded).
-VERSION_1_SETTINGS = (
-    "env_id",
-    "algorithm",
-    "pop_size",
-    "generations",
-    "episodes",
-    "seed",
-    "max_episode_steps",
-    "hidden",
-    "activation",
-    "bounds",
-    "gamma",
-    "engine",
-    "workers",
-    "algorithm_options",
-    "trial",
-)
 # Settings recorded by entries of their own: "held_out" (its episodes), "paired" (trial_seed).
 RECORDED_ELSEWHERE = ("held_out_episodes", "trial_seed")
 CONFIG_SETTINGS = VERSION_1_SETTINGS + tuple(

@@ -29,6 +29,7 @@ from .outputs import (  # what a run folder holds is declared with the other fol
 from .plots import plot_front
 from .policies import OPTIONAL_FIELDS, PolicySpec
 from .runconfig import RunConfig, read_config
+from .settings import ENVIRONMENT_SETTINGS
 from .testproblems import DECISION_VECTOR
 
 HISTORY_COLUMNS = (
@@ -366,17 +367,7 @@ def require_policies(record: RunRecord, command: str) -> PolicySpec:
 
 
 # The settings every run of one study shares (a report compares runs only under them).
-SHARED_SETTINGS = (
-    "pop_size",
-    "generations",
-    "episodes",
-    "max_episode_steps",
-    "hidden",
-    "activation",
-    "bounds",
-    "gamma",
-    "engine",
-)
+SHARED_SETTINGS = ("pop_size", "generations", *ENVIRONMENT_SETTINGS)
 
 
 def settings_conflict(configs: list[tuple[Path, dict]]) -> str | None:

@@ -44,7 +44,7 @@ from .resources import check_memory
 from .runconfig import new_config
 from .runfolder import HISTORY_COLUMNS, RunRecord, place_held_out
 from .seeding import derive_seed, evaluation_seed
-from .settings import RunDefinition
+from .settings import ENVIRONMENT_SETTINGS, RunDefinition
 from .testproblems import TEST_PROBLEMS, TestProblem, is_test_problem
 
 
@@ -113,17 +113,7 @@ def front_of(F: np.ndarray, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 # RunSpec settings that a run on a test problem does not use (left out of its config.json).
-NOT_FOR_TEST_PROBLEMS = (
-    "episodes",
-    "max_episode_steps",
-    "hidden",
-    "activation",
-    "bounds",
-    "gamma",
-    "engine",
-    "workers",
-    "policy",
-)
+NOT_FOR_TEST_PROBLEMS = (*ENVIRONMENT_SETTINGS, "workers", "policy")
 
 
 def build_problem(spec: RunSpec) -> Problem:

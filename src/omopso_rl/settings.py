@@ -319,23 +319,34 @@ DEFAULTS = RunSettings()
 # The settings that config.json and study.json have always recorded. A setting declared
 # after them is recorded only where it differs from its default: the folders written before
 # it then still match a study (and resume), and a seed still gives the same bytes.
-FIRST_SETTINGS = frozenset(
-    (
-        "pop_size",
-        "generations",
-        "episodes",
-        "max_episode_steps",
-        "hidden",
-        "activation",
-        "bounds",
-        "gamma",
-        "engine",
-        "held_out_episodes",
-        "seed",
-        "workers",
-        "trial",
-        "trial_seed",
-    )
+# config.json's setting entries of version 1, in their order (omopso_rl.runconfig).
+VERSION_1_SETTINGS = (
+    "env_id",
+    "algorithm",
+    "pop_size",
+    "generations",
+    "episodes",
+    "seed",
+    "max_episode_steps",
+    "hidden",
+    "activation",
+    "bounds",
+    "gamma",
+    "engine",
+    "workers",
+    "algorithm_options",
+    "trial",
+)
+FIRST_SETTINGS = frozenset((*VERSION_1_SETTINGS, "held_out_episodes", "trial_seed"))
+# The settings of the policies and their episodes: a run on a test problem has neither.
+ENVIRONMENT_SETTINGS = (
+    "episodes",
+    "max_episode_steps",
+    "hidden",
+    "activation",
+    "bounds",
+    "gamma",
+    "engine",
 )
 
 

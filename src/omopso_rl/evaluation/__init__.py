@@ -19,9 +19,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..envs import check_env_id
 from ..resources import usable_cores
-from ..settings import DEFAULTS, RunSettings
+from ..settings import DEFAULTS
 from . import fast_engine, gym_engine
 from .contract import (
     DEFAULT_ENGINE,
@@ -74,16 +73,14 @@ def evaluate_policies(
     ``workers``: evaluation threads, by default all usable cores (as the CLI); the returns do
     not depend on it.
     """
-    check_env_id(env_id)
-    run = RunSettings(
+    settings = EvaluationSettings.on(
+        env_id,
+        workers=usable_cores() if workers is None else workers,
         episodes=episodes,
-        hidden=tuple(hidden),
+        hidden=hidden,
         activation=activation,
         max_episode_steps=max_episode_steps,
         gamma=gamma,
         engine=engine,
-    )
-    settings = EvaluationSettings.of(
-        run, env_id, workers=usable_cores() if workers is None else workers
     )
     return evaluate(settings, weights, seed).mean_returns

@@ -5,9 +5,11 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
+from ..envs import check_env_id
 from ..errors import UserError
 from ..policies import PolicySpec
 from ..settings import DEFAULTS, SETTINGS, RunSettings
@@ -83,6 +85,13 @@ class EvaluationSettings:
             workers=workers,
             policy=policy,
         )
+
+    @classmethod
+    def on(cls, env_id: str, *, workers: int = 1, **run: Any) -> EvaluationSettings:
+        """The evaluation settings on ``env_id`` (checked) of a run with the run settings
+        ``run`` (keywords of :class:`~omopso_rl.settings.RunSettings`; the others default)."""
+        check_env_id(env_id)
+        return cls.of(RunSettings(**run), env_id, workers=workers)
 
     def policy_spec(self, observation_space, action_space) -> PolicySpec:
         """The architecture of the evaluated policies on an environment with these spaces."""
