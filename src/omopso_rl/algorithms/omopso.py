@@ -36,6 +36,7 @@ from pymoo.util.display.multi import MultiObjectiveOutput
 from ..archive import sanitize_objectives
 from ..errors import UserError
 from ..operators import binary_tournament, confine_to_bounds, update_personal_best
+from ..settings import DEFAULTS
 from .member_evaluations import member_evaluations
 from .mutation import mutation_of
 from .omopso_archive import ArchivePopulation, archive_rules, objectives, positions
@@ -89,7 +90,12 @@ class OMOPSO(Algorithm):
 
     @takes_options
     def __init__(
-        self, pop_size: int = 20, variant: str = "paper", *, output=None, **options: Any
+        self,
+        pop_size: int = DEFAULTS.pop_size,
+        variant: str = "paper",
+        *,
+        output=None,
+        **options: Any,
     ) -> None:
         settings = {key: value for key, value in options.items() if key in OPTIONS}
         unknown = sorted(set(options) - set(settings) - ALGORITHM_KEYWORDS)

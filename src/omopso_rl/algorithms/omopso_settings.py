@@ -23,6 +23,7 @@ from ..archive import CROWDING_MEASURES, EPSILON_RULES
 from ..errors import UserError
 from ..local_search import LOCAL_SEARCHES
 from ..operators import BOUNDARY_RULES
+from ..settings import DEFAULTS
 
 INERTIA_RULES = ("schedule", "uniform")
 MUTATIONS = ("polynomial", "thirds")
@@ -304,7 +305,7 @@ class OMOPSOParameters:
 
     @classmethod
     def for_variant(
-        cls, variant: str = "paper", pop_size: int = 20, **overrides: Any
+        cls, variant: str = "paper", pop_size: int = DEFAULTS.pop_size, **overrides: Any
     ) -> OMOPSOParameters:
         """The parameters of ``variant``, with the non-``None`` ``overrides`` applied."""
         complaint = _variant("variant", variant)
