@@ -7,19 +7,12 @@ try:
 except PackageNotFoundError:  # running from a source tree without installation
     __version__ = "0.0.0"
 
-from .opengl import set_aside_missing_gl  # noqa: E402
+from .opengl import import_mujoco  # noqa: E402
 
-set_aside_missing_gl()  # before anything imports MuJoCo
+import_mujoco()  # first, so that a MUJOCO_GL only drawing needs cannot stop the import
 
+from .algorithms.omopso import OMOPSO  # noqa: E402
 from .evaluation import evaluate_policies  # noqa: E402
 from .problem import make_problem  # noqa: E402
 
 __all__ = ["OMOPSO", "evaluate_policies", "make_problem", "__version__"]
-
-
-def __getattr__(name: str):
-    if name == "OMOPSO":
-        from .algorithms.omopso import OMOPSO
-
-        return OMOPSO
-    raise AttributeError(name)

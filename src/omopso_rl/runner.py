@@ -9,6 +9,11 @@ subset of the algorithm's own answer (``algorithm.opt``): the ε-archive for OMO
 non-dominated members of the current population for the pymoo MOEAs. After the search the
 final front's policies are re-evaluated on held-out episodes (:mod:`omopso_rl.heldout`).
 
+Every algorithm's search ends in a :class:`~omopso_rl.algorithms.adapter.SearchResult`: the
+population loop here (:func:`search`) and a foreign adapter's ``train`` (an algorithm that
+trains on its own, e.g. PGMORL) alike, each given the same :class:`RunContext`
+(:func:`context_of`); :func:`record` turns any of them into the run's record.
+
 ``env_id`` may also name one of pymoo's test problems (:mod:`omopso_rl.testproblems`): the
 run's candidates are then decision vectors, its front is in the problem's minimised objectives,
 and it has no held-out evaluation.
@@ -18,82 +23,49 @@ from __future__ import annotations
 
 import platform
 import time
-from collections.abc import Callable
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass
+from functools import partial
 from importlib.metadata import PackageNotFoundError, version
 
 import numpy as np
 from pymoo.core.problem import Problem
 
-from .algorithms.registry import check_algorithm, check_settings, kind, make_algorithm, run_adapter
+from .algorithms.adapter import Progress, RunContext, SearchResult
+from .algorithms.registry import Entry, check_algorithm, check_settings, lookup, make_algorithm
 from .archive import non_dominated
+from .envs import check_env_id
 from .errors import UserError
-from .evaluation import DEFAULT_ENGINE
-from .heldout import DEFAULT_EPISODES, evaluate_held_out
+from .evaluation import DEFAULT_ENGINE, EvaluationSettings, check_engine
+from .heldout import evaluate_held_out
 from .pairing import avoided_calls, evaluation_basis, initial_population, pairing_entry, start_from
-from .problem import check_bounds, make_problem
+from .policies import PolicySpec
+from .problem import make_problem
+from .resources import check_memory
+from .runconfig import new_config
 from .runfolder import HISTORY_COLUMNS, RunRecord, place_held_out
 from .seeding import derive_seed, evaluation_seed
+from .settings import ENVIRONMENT_SETTINGS, RunDefinition
 from .testproblems import TEST_PROBLEMS, TestProblem, is_test_problem
 
 
 @dataclass(frozen=True)
-class RunSpec:
-    """Everything that defines a run; the paper's settings are the defaults."""
-
-    env_id: str
-    algorithm: str = "omopso"
-    pop_size: int = 20
-    generations: int = 100  # iterations after the initial population (the paper's g_max)
-    episodes: int = 5
-    seed: int = 0
-    max_episode_steps: int | None = None
-    hidden: tuple[int, ...] = (4, 4, 4)
-    activation: str = "tanh"
-    bounds: tuple[float, float] = (-1.0, 1.0)
-    gamma: float = 1.0
-    engine: str | None = None
-    workers: int = 1
-    algorithm_options: dict = field(default_factory=dict)
-    trial: int | None = None
-    held_out_episodes: int = DEFAULT_EPISODES  # episodes of the held-out evaluation; 0: none
-    trial_seed: int | None = None  # a paired study's trial seed (omopso_rl.pairing); None: unpaired
+class RunSpec(RunDefinition):
+    """Everything that defines a run; the paper's settings are the defaults (each setting,
+    its default and its range: :mod:`omopso_rl.settings`)."""
 
     def check(self) -> None:
-        """Raise a one-line UserError for any setting of the wrong type or out of range."""
+        """Raise a one-line UserError for any setting of the wrong type or out of range, an
+        unknown algorithm or an unknown engine."""
         check_algorithm(self.algorithm)
-        for name in ("pop_size", "generations", "episodes", "seed", "workers", "held_out_episodes"):
-            value = getattr(self, name)
-            if not isinstance(value, int | np.integer) or isinstance(value, bool):
-                raise UserError(f"{name} must be an integer, got {value!r}")
-        if self.pop_size < 2:
-            raise UserError(f"pop_size must be at least 2, got {self.pop_size}")
-        if self.generations < 0:
-            raise UserError(f"generations must be at least 0, got {self.generations}")
-        if self.episodes < 1:
-            raise UserError(f"episodes must be at least 1, got {self.episodes}")
-        if self.held_out_episodes < 0:
-            raise UserError(f"held_out_episodes must be at least 0, got {self.held_out_episodes}")
-        if not 0 <= self.seed < 2**63:
-            raise UserError(f"seed must lie in [0, 2**63), got {self.seed}")
-        if self.trial_seed is not None and (
-            not isinstance(self.trial_seed, int | np.integer)
-            or isinstance(self.trial_seed, bool)
-            or not 0 <= self.trial_seed < 2**63
-        ):
-            raise UserError(f"trial_seed must be an integer in [0, 2**63), got {self.trial_seed!r}")
-        check_bounds(self.bounds)
+        super().check()
+        check_engine(self.engine or DEFAULT_ENGINE)
 
     def check_settings(self) -> None:
         """Every check a run makes before its first evaluation, made now (one line each),
         and whether it fits in memory (:meth:`check_resources`)."""
-        from .envs import check_env_id
-        from .evaluation import EvaluationSettings
-        from .policies import PolicySpec
-
         self.check()
         if is_test_problem(self.env_id):  # no environment, no network, no episodes
-            if kind(self.algorithm) == "run":
+            if lookup(self.algorithm).trains_on_its_own:
                 raise UserError(
                     f"{self.algorithm} trains on environments; a test problem needs a pymoo "
                     "Algorithm"
@@ -103,24 +75,13 @@ class RunSpec:
             make_algorithm(self.algorithm, self.pop_size, n_obj, dict(self.algorithm_options))
             return
         check_env_id(self.env_id)
-        EvaluationSettings(
-            env_id=self.env_id,
-            episodes=self.episodes,
-            hidden=self.hidden,
-            activation=self.activation,
-            max_episode_steps=self.max_episode_steps,
-            gamma=self.gamma,
-            engine=self.engine or DEFAULT_ENGINE,
-            workers=self.workers,
-        )
+        EvaluationSettings.of(self, self.env_id, workers=self.workers)
         PolicySpec(1, "continuous", 1, self.hidden, self.activation)  # checks both
         self.check_resources()  # before building the algorithm, which may be large too
         check_settings(self.algorithm, self)  # a pymoo Algorithm is built; an adapter checks
 
     def check_resources(self) -> None:
         """Raise a one-line UserError if this run cannot fit in the available memory."""
-        from .resources import check_memory
-
         check_memory(self)
 
 
@@ -151,19 +112,8 @@ def front_of(F: np.ndarray, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return F[keep], X[keep]
 
 
-Progress = Callable[[dict], None]
 # RunSpec settings that a run on a test problem does not use (left out of its config.json).
-NOT_FOR_TEST_PROBLEMS = (
-    "episodes",
-    "max_episode_steps",
-    "hidden",
-    "activation",
-    "bounds",
-    "gamma",
-    "engine",
-    "workers",
-    "policy",
-)
+NOT_FOR_TEST_PROBLEMS = (*ENVIRONMENT_SETTINGS, "workers", "policy")
 
 
 def build_problem(spec: RunSpec) -> Problem:
@@ -184,24 +134,49 @@ def build_problem(spec: RunSpec) -> Problem:
     )
 
 
-def run(spec: RunSpec, progress: Progress | None = None) -> RunRecord:
-    """Run ``spec`` and return its record (final front, policies, history).
+def context_of(spec: RunSpec, progress: Progress | None = None) -> RunContext:
+    """What the run layer decides for the search of ``spec``: the engine's settings, the seed
+    of its evaluation calls (the trial seed's in a paired study) and the trial's population."""
+    evaluation = None
+    if not is_test_problem(spec.env_id):
+        evaluation = EvaluationSettings.of(spec, spec.env_id, workers=spec.workers)
+    shared = None
+    if spec.trial_seed is not None:
+        shared = partial(initial_population, spec.trial_seed, spec.pop_size)
+    return RunContext(
+        evaluation=evaluation,
+        evaluation_seed=evaluation_seed(evaluation_basis(spec)),
+        initial_population=shared,
+        progress=progress,
+    )
 
-    A pymoo Algorithm is stepped here generation by generation; an algorithm that trains on
-    its own (registry kind ``"run"``) is handed the whole run by its adapter.
+
+def run(spec: RunSpec, progress: Progress | None = None) -> RunRecord:
+    """Run ``spec`` and return its record (final front, policies, history, held-out returns).
+
+    A pymoo Algorithm is stepped here generation by generation (:func:`search`); an algorithm
+    that trains on its own is handed the whole search by its adapter. :func:`record` makes
+    the record of either.
     """
     spec.check()
-    if kind(spec.algorithm) == "run":
-        return run_adapter(spec.algorithm)(spec, progress)
+    entry = lookup(spec.algorithm)
+    context = context_of(spec, progress)
+    if entry.trains_on_its_own:
+        result = entry.load_adapter().train(spec, context)
+    else:
+        result = search(spec, entry, context)
+    return record(spec, result)
+
+
+def search(spec: RunSpec, entry: Entry, context: RunContext) -> SearchResult:
+    """The pymoo Algorithm of ``entry`` stepped by ``next()`` on the problem of ``spec``."""
     problem = build_problem(spec)
     # Records hold maximised returns for environments, minimised objectives for test problems.
     minimise = isinstance(problem, TestProblem)
     sign = 1.0 if minimise else -1.0
-    algorithm = make_algorithm(
-        spec.algorithm, spec.pop_size, problem.n_obj, dict(spec.algorithm_options)
-    )
-    shared = spec.trial_seed is not None and start_from(
-        algorithm, initial_population(spec.trial_seed, spec.pop_size, problem.xl, problem.xu)
+    algorithm = entry.build(spec.pop_size, problem.n_obj, dict(spec.algorithm_options))
+    shared = context.initial_population is not None and start_from(
+        algorithm, context.initial_population(problem.xl, problem.xu)
     )
     algorithm.setup(
         problem,
@@ -228,26 +203,44 @@ def run(spec: RunSpec, progress: Progress | None = None) -> RunRecord:
         for name in HISTORY_COLUMNS:
             history[name].append(row[name])
         history_fronts[generation] = sign * F
-        if progress is not None:
-            progress(row)
+        if context.progress is not None:
+            context.progress(row)
         generation += 1
-    engine = spec.engine or DEFAULT_ENGINE
+    return SearchResult(
+        objective_names=problem.objective_names,
+        front=sign * F,
+        weights=X,
+        policy=problem.policy_spec,
+        history={k: np.asarray(v) for k, v in history.items()},
+        history_fronts=history_fronts,
+        evaluation=None if minimise else problem.settings,
+        evaluation_calls=problem.n_calls,
+        shared_population=shared,
+        warnings=run_warnings(problem.counts()),
+    )
+
+
+def record(spec: RunSpec, result: SearchResult) -> RunRecord:
+    """The record of ``spec`` from its search's ``result`` (any algorithm's): config.json
+    and, on an environment, the held-out evaluation of the final policies."""
+    minimise = result.policy is None  # a test problem: decision vectors, minimised objectives
     config = {
-        **asdict(spec),
-        "engine": engine,
+        **new_config(spec),
+        "engine": spec.engine or DEFAULT_ENGINE,
+        # the job's settings, as for every job of a study; policies trained elsewhere have
+        # their own architecture, in "policy"
         "hidden": list(spec.hidden),
         "bounds": list(spec.bounds),
-        "objective_names": problem.objective_names,
-        "n_var": problem.n_var,
-        "policy": None if minimise else problem.policy_spec.to_dict(),
-        "versions": package_versions(),
-        "warnings": run_warnings(problem.counts()),
-        "evaluation_calls": problem.n_calls,
+        "objective_names": result.objective_names,
+        "n_var": result.n_var,
+        "policy": None if result.policy is None else result.policy.to_dict(),
+        **result.entries,
+        "versions": {**package_versions(), **result.versions},
+        **({} if result.warnings is None else {"warnings": result.warnings}),
+        "evaluation_calls": result.evaluation_calls,
     }
-    del config["held_out_episodes"]  # the "held_out" entry records it
-    del config["trial_seed"]  # the "paired" entry records it
     if spec.trial_seed is not None:
-        config["paired"] = pairing_entry(spec, shared, problem.n_calls)
+        config["paired"] = pairing_entry(spec, result.shared_population, result.evaluation_calls)
         if minimise:  # a test problem has no episodes
             config["paired"] = {
                 k: config["paired"][k] for k in ("trial_seed", "initial_population")
@@ -257,24 +250,24 @@ def run(spec: RunSpec, progress: Progress | None = None) -> RunRecord:
             config.pop(key, None)
         config["objective_sense"] = "minimise"
     held_out = None
-    if spec.held_out_episodes and not minimise:
-        result = evaluate_held_out(
-            problem.settings,
-            X,
+    if spec.held_out_episodes and result.evaluation is not None:
+        evaluated = evaluate_held_out(
+            result.evaluation,
+            result.weights,
             run_seed=evaluation_basis(spec),
-            training_calls=problem.n_calls,
+            training_calls=result.evaluation_calls,
             episodes=spec.held_out_episodes,
-            avoid_calls=avoided_calls(spec, problem.n_calls),
+            avoid_calls=avoided_calls(spec, result.evaluation_calls),
         )
-        config = place_held_out(config, result.info)
-        held_out = result.returns
+        config = place_held_out(config, evaluated.info)
+        held_out = evaluated.returns
     return RunRecord(
         config=config,
-        objective_names=problem.objective_names,
-        front=sign * F,
-        weights=X,
-        policy=problem.policy_spec,
-        history={k: np.asarray(v) for k, v in history.items()},
-        history_fronts=history_fronts,
+        objective_names=result.objective_names,
+        front=result.front,
+        weights=result.weights,
+        policy=result.policy,
+        history=result.history,
+        history_fronts=result.history_fronts,
         held_out=held_out,
     )

@@ -19,9 +19,7 @@ Starting the same study again runs only the jobs without a run folder.
 
 from __future__ import annotations
 
-import hashlib
-import sys
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from . import jobs
@@ -29,27 +27,24 @@ from .algorithms.registry import ALGORITHMS, check_algorithm, folder_name
 from .envs import check_env_id
 from .errors import UserError
 from .evaluation import DEFAULT_ENGINE, ENGINES
-from .executors import EXECUTORS, JobFailure, make_executor, report_progress
-from .heldout import DEFAULT_EPISODES as DEFAULT_HELD_OUT_EPISODES
+from .executors import Execution, check_execution
+from .outputs import STUDY_FOLDER
 from .pairing import trial_seed
-from .problem import check_bounds
+from .resources import available_memory, format_bytes, spec_memory
 from .runner import RunSpec
-from .runner import run as run_spec
 from .seeding import derive_seed
+from .settings import RUN_SETTINGS, RunSettings, checked, recorded
 from .testproblems import is_test_problem
-
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover - Python 3.10
-    import tomli as tomllib
+from .tomlfile import check_names, check_table, load_toml, read_text
 
 STUDY_FILE = "study.json"
 FAILURES_FILE = jobs.FAILURES_FILE
 BUDGETS_FILE = jobs.BUDGETS_FILE
 BUDGET_COLUMNS = ("env", "algorithm", "trial", *jobs.BUDGET_FIELDS)
 
-# The TOML schema: section -> key -> (expected type, description of that type).
-_INT, _FLOAT, _STR = (int,), (int, float), (str,)
+# The TOML schema: section -> key -> (expected type, description of that type); the [run]
+# table's is the declaration of the run settings (omopso_rl.settings).
+_INT, _STR = (int,), (str,)
 SCHEMA: dict[str, dict[str, tuple[tuple[type, ...], str]]] = {
     "study": {
         "name": (_STR, "a string"),
@@ -59,18 +54,7 @@ SCHEMA: dict[str, dict[str, tuple[tuple[type, ...], str]]] = {
         "trials": (_INT, "an integer"),
         "paired": ((bool,), "true or false"),
     },
-    "run": {
-        "pop_size": (_INT, "an integer"),
-        "generations": (_INT, "an integer"),
-        "episodes": (_INT, "an integer"),
-        "max_episode_steps": (_INT, "an integer"),
-        "hidden": ((list,), "a list of layer sizes"),
-        "activation": (_STR, "a string"),
-        "bounds": ((list,), "a list [low, high]"),
-        "gamma": (_FLOAT, "a number"),
-        "engine": (_STR, "a string"),
-        "held_out_episodes": (_INT, "an integer"),
-    },
+    "run": {name: setting.schema for name, setting in RUN_SETTINGS.items()},
     "execution": {
         "workers": (_INT, "an integer"),
         "executor": (_STR, "a string"),
@@ -100,24 +84,15 @@ class Job:
 
 
 @dataclass(frozen=True)
-class Study:
-    """The resolved settings of a study."""
+class Study(RunSettings):
+    """The resolved settings of a study: its own, and the run settings its jobs share
+    (:class:`~omopso_rl.settings.RunSettings`, keyword-only)."""
 
     name: str
     seed: int
     environments: tuple[str, ...]
     algorithms: tuple[str, ...]
     trials: int
-    pop_size: int = 20
-    generations: int = 100
-    episodes: int = 5
-    max_episode_steps: int | None = None
-    hidden: tuple[int, ...] = (4, 4, 4)
-    activation: str = "tanh"
-    bounds: tuple[float, float] = (-1.0, 1.0)
-    gamma: float = 1.0
-    engine: str = DEFAULT_ENGINE
-    held_out_episodes: int = DEFAULT_HELD_OUT_EPISODES
     algorithm_options: dict[str, dict] = field(default_factory=dict)
     paired: bool = False
     # Execution: where and how wide the jobs run; never changes a result.
@@ -129,20 +104,23 @@ class Study:
 
     def identity(self) -> dict:
         """Every setting that decides a result (the content of ``study.json``'s ``identity``)."""
-        data = asdict(self)
-        for key in ("workers", "executor", "address", "engine_given", "held_out_given"):
-            data.pop(key)
-        data["environments"] = list(self.environments)
-        data["algorithms"] = list(self.algorithms)
-        data["hidden"] = list(self.hidden)
-        data["bounds"] = list(self.bounds)
+        data: dict = {
+            "name": self.name,
+            "seed": self.seed,
+            "environments": list(self.environments),
+            "algorithms": list(self.algorithms),
+            "trials": self.trials,
+        }
+        for name, value in self.shared().items():
+            if recorded(name, value):
+                data[name] = list(value) if isinstance(value, tuple) else value
         data["algorithm_options"] = {
             name: dict(self.algorithm_options[name])
             for name in self.algorithms
             if self.algorithm_options.get(name)
         }
-        if not self.paired:  # an unpaired study keeps the identity it had before pairing existed
-            del data["paired"]
+        if self.paired:  # an unpaired study keeps the identity it had before pairing existed
+            data["paired"] = True
         return data
 
     def jobs(self) -> list[Job]:
@@ -165,72 +143,17 @@ class Study:
         return RunSpec(
             env_id=job.env_id,
             algorithm=job.algorithm,
-            pop_size=self.pop_size,
-            generations=self.generations,
-            episodes=self.episodes,
             seed=job.seed,
-            max_episode_steps=self.max_episode_steps,
-            hidden=self.hidden,
-            activation=self.activation,
-            bounds=self.bounds,
-            gamma=self.gamma,
-            engine=self.engine,
             workers=1,
             algorithm_options=dict(self.algorithm_options.get(job.algorithm, {})),
             trial=job.trial,
-            held_out_episodes=self.held_out_episodes,
             trial_seed=job.trial_seed,
+            **self.shared(),
         )
 
 
 # --------------------------------------------------------------------------------------------
 # Reading and checking a study file
-
-
-def _check_type(where: str, value, kinds: tuple[type, ...], what: str) -> None:
-    if kinds == (bool,):
-        if not isinstance(value, bool):
-            raise UserError(f"{where} must be {what}, got {value!r}")
-    elif isinstance(value, bool) or not isinstance(value, kinds):
-        raise UserError(f"{where} must be {what}, got {value!r}")
-
-
-def check_table(source: str, section: str, table, schema: dict) -> None:
-    """One line for a ``[section]`` that is not a table, an unknown key or a value of a wrong
-    type; ``schema`` maps each key to (accepted types, what to say)."""
-    if not isinstance(table, dict):
-        raise UserError(f"{source}: [{section}] must be a table")
-    for key, value in table.items():
-        if key not in schema:
-            raise UserError(f"{source}: unknown key {section}.{key} (known: {', '.join(schema)})")
-        kinds, what = schema[key]
-        _check_type(f"{source}: {section}.{key}", value, kinds, what)
-
-
-def load_toml(text: str, source: str, sections) -> dict:
-    """The tables of a TOML file, refusing invalid TOML and unknown sections in one line."""
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as error:
-        raise UserError(f"{source} is not valid TOML: {error}") from None
-    for section in data:
-        if section not in sections:
-            raise UserError(f"{source}: unknown section [{section}] (known: {', '.join(sections)})")
-    return data
-
-
-def check_execution(source: str, execution: dict) -> tuple[str, int | None]:
-    """``[execution]``: a known executor, an address only for Ray, at least one worker; the
-    executor and the workers (None: all cores)."""
-    executor = execution.get("executor", "local")
-    if executor not in EXECUTORS:
-        raise UserError(f"{source}: unknown executor {executor!r}; choose one of local, ray")
-    if executor == "local" and execution.get("address") is not None:
-        raise UserError(f'{source}: an address is for the ray executor; set executor = "ray"')
-    workers = execution.get("workers")
-    if workers is not None and workers < 1:
-        raise UserError(f"{source}: execution.workers must be at least 1, got {workers}")
-    return executor, workers
 
 
 def check_algorithm_options(source: str, options) -> None:
@@ -260,14 +183,6 @@ def parse_study(text: str, source: str = "study file") -> dict:
     return data
 
 
-def _names(source: str, key: str, values: list) -> tuple[str, ...]:
-    if not values or not all(isinstance(v, str) for v in values):
-        raise UserError(f"{source}: {key} must be a non-empty list of strings")
-    if len(set(values)) != len(values):
-        raise UserError(f"{source}: {key} lists a name twice")
-    return tuple(values)
-
-
 def build_study(data: dict, source: str = "study file", overrides: dict | None = None) -> Study:
     """A checked :class:`Study` from parsed tables and command-line ``overrides`` (non-None)."""
     head = dict(data.get("study", {}))
@@ -281,8 +196,8 @@ def build_study(data: dict, source: str = "study file", overrides: dict | None =
     for key in ("seed", "environments", "algorithms", "trials"):
         if key not in head:
             raise UserError(f"{source}: [study] needs {key!r}")
-    environments = _names(source, "study.environments", head["environments"])
-    algorithms = _names(source, "study.algorithms", head["algorithms"])
+    environments = check_names(source, "study.environments", head["environments"])
+    algorithms = check_names(source, "study.algorithms", head["algorithms"])
     try:
         for env_id in environments:
             if not is_test_problem(env_id):  # pymoo's test problems run like environments
@@ -295,26 +210,11 @@ def build_study(data: dict, source: str = "study file", overrides: dict | None =
         raise UserError(f"{source}: study.trials must be at least 1, got {head['trials']}")
     if head["seed"] < 0:
         raise UserError(f"{source}: study.seed must be non-negative, got {head['seed']}")
-    hidden = run.get("hidden", [4, 4, 4])
-    if not hidden or not all(isinstance(h, int) and not isinstance(h, bool) for h in hidden):
-        raise UserError(f"{source}: run.hidden must be a list of positive integers")
-    if min(hidden) < 1:
-        raise UserError(f"{source}: run.hidden must be a list of positive integers")
-    bounds = run.get("bounds", [-1.0, 1.0])
-    if len(bounds) != 2 or not all(
-        isinstance(b, int | float) and not isinstance(b, bool) for b in bounds
-    ):
-        raise UserError(f"{source}: run.bounds must be [low, high], two numbers, got {bounds}")
     try:
-        check_bounds(bounds)
+        settings = checked(run, "run")
     except UserError as error:
-        raise UserError(f"{source}: run.{error}") from None
-    gamma = run.get("gamma", 1.0)
-    if not 0 <= gamma <= 1:  # also refuses nan
-        raise UserError(f"{source}: run.gamma must lie in [0, 1], got {gamma}")
+        raise UserError(f"{source}: {error}") from None
     engine = run.get("engine")
-    if engine is not None and engine not in ENGINES:
-        raise UserError(f"{source}: unknown engine {engine!r}; choose one of {', '.join(ENGINES)}")
     executor, workers = check_execution(source, execution)
     options = data.get("algorithm_options", {})
     study = Study(
@@ -323,16 +223,6 @@ def build_study(data: dict, source: str = "study file", overrides: dict | None =
         environments=environments,
         algorithms=algorithms,
         trials=head["trials"],
-        pop_size=run.get("pop_size", 20),
-        generations=run.get("generations", 100),
-        episodes=run.get("episodes", 5),
-        max_episode_steps=run.get("max_episode_steps"),
-        hidden=tuple(hidden),
-        activation=run.get("activation", "tanh"),
-        bounds=(float(bounds[0]), float(bounds[1])),
-        gamma=float(gamma),
-        engine=engine or DEFAULT_ENGINE,
-        held_out_episodes=run.get("held_out_episodes", DEFAULT_HELD_OUT_EPISODES),
         algorithm_options={name: dict(options.get(name, {})) for name in algorithms},
         paired=head.get("paired", False),
         workers=workers,
@@ -340,6 +230,7 @@ def build_study(data: dict, source: str = "study file", overrides: dict | None =
         address=execution.get("address"),
         engine_given=engine is not None,
         held_out_given="held_out_episodes" in run,
+        **{**settings, "engine": engine or DEFAULT_ENGINE},
     )
     _check_run_settings(study, source)
     return study
@@ -352,8 +243,6 @@ JOB_BYTES = 4096
 def _check_run_settings(study: Study, source: str) -> None:
     """Fail now, with the file named, on any setting a run would reject later, and on a study
     whose runs cannot fit in memory."""
-    from .resources import available_memory, format_bytes
-
     try:
         n_jobs = len(study.environments) * len(study.algorithms) * study.trials
         available = available_memory()
@@ -371,39 +260,20 @@ def _check_run_settings(study: Study, source: str) -> None:
 
 def job_memory(study: Study) -> int:
     """The memory estimate of the study's largest job (bytes)."""
-    from .resources import spec_memory
-
     return max(
         spec_memory(study.spec(Job(env_id, study.algorithms[0], 0, 0))).total
         for env_id in study.environments
     )
 
 
-def read_study_file(path: str | Path) -> str:
-    """The text of a study file, or a one-line UserError (missing, unreadable, not UTF-8)."""
-    path = Path(path)
-    if not path.is_file():
-        raise UserError(f"no such study file: {path}")
-    try:
-        data = path.read_bytes()
-    except OSError as error:
-        raise UserError(f"cannot read {path}: {error.strerror or error}") from None
-    try:
-        return data.decode("utf-8")
-    except UnicodeDecodeError as error:
-        raise UserError(
-            f"{path} is not UTF-8 text (byte {error.start}); save it as UTF-8"
-        ) from None
-
-
 def load_study(path: str | Path, overrides: dict | None = None) -> Study:
     """Read, check and resolve the study file ``path``."""
-    text = read_study_file(path)
+    text = read_text(path, "study file")
     return build_study(parse_study(text, str(path)), str(path), overrides)
 
 
 # --------------------------------------------------------------------------------------------
-# The study folder (the job machinery is omopso_rl.jobs)
+# The study folder (the job service is omopso_rl.jobs)
 
 
 def open_folder(study: Study, out: Path, source: str | None = None) -> Study:
@@ -424,41 +294,32 @@ def open_folder(study: Study, out: Path, source: str | None = None) -> Study:
     identity = study.identity()
     if theirs is not None and "held_out_episodes" not in theirs and not study.held_out_episodes:
         del identity["held_out_episodes"]  # a folder from before the setting: runs without
-    extra = None
-    if theirs is None:
-        text = Path(source).read_bytes() if source and Path(source).is_file() else b""
-        extra = {
-            "source": source,
-            "source_sha256": hashlib.sha256(text).hexdigest() if text else None,
-        }
     jobs.open_folder(
-        out, identity, STUDY_FILE, kind="study", extra=extra, growable=frozenset({"trials"})
+        out, identity, STUDY_FILE, kind="study", source=source, growable=frozenset({"trials"})
     )
     return study
-
-
-def execute(item: tuple[Job, RunSpec]):
-    """Run one ``(job, spec)`` (in a worker): its :class:`~omopso_rl.runfolder.RunRecord`,
-    each generation's row sent to the driver as the job's progress."""
-    return run_spec(item[1], progress=report_progress)
 
 
 def _budget_key(job: Job) -> dict:
     return {"env": job.env_id, "algorithm": job.algorithm, "trial": job.trial}
 
 
-def budgets(study: Study, out: Path) -> list[dict]:
-    """The final evaluations, episodes and steps of every finished run of the study."""
+# A study's folder, for the job service (omopso_rl.jobs).
+FOLDER = jobs.FolderKind(STUDY_FILE, "study", STUDY_FOLDER, "study", BUDGET_COLUMNS, _budget_key)
+
+
+def budget_order(study: Study) -> list[Job]:
+    """The jobs as ``budgets.csv`` lists them: by environment, algorithm, trial."""
     env_rank = {env_id: i for i, env_id in enumerate(study.environments)}
     algorithm_rank = {name: i for i, name in enumerate(study.algorithms)}
-    ordered = sorted(
+    return sorted(
         study.jobs(), key=lambda j: (env_rank[j.env_id], algorithm_rank[j.algorithm], j.trial)
     )
-    return jobs.budgets(ordered, out, _budget_key)
 
 
-def write_budgets(rows: list[dict], out: Path) -> Path:
-    return jobs.write_budgets(rows, out, BUDGET_COLUMNS)
+def budgets(study: Study, out: Path) -> list[dict]:
+    """The final evaluations, episodes and steps of every finished run of the study."""
+    return jobs.budgets(budget_order(study), out, _budget_key)
 
 
 def budget_table(rows: list[dict]) -> str:
@@ -496,19 +357,12 @@ def budget_table(rows: list[dict]) -> str:
 # Running
 
 
-@dataclass
-class StudyResult:
-    """What one invocation did."""
-
-    total: int
-    already_done: int
-    completed: list[Job]
-    failures: list[tuple[Job, JobFailure]]
-    budgets: list[dict]
-
-    @property
-    def ok(self) -> bool:
-        return not self.failures
+def job_entry(study: Study, job: Job) -> dict:
+    """What each run's ``config.json`` says of its study (under ``"study"``)."""
+    entry: dict = {"name": study.name, "seed": study.seed, "job_seed": job.seed}
+    if job.trial_seed is not None:
+        entry.update(paired=True, trial_seed=job.trial_seed)
+    return entry
 
 
 def run_study(
@@ -519,52 +373,21 @@ def run_study(
     quiet: bool = False,
     executor=None,
     progress=None,
-) -> StudyResult:
-    """Run every job of ``study`` that has no run folder in ``out`` yet; write each as it ends.
+) -> jobs.JobsResult:
+    """Run every job of ``study`` that has no run folder in ``out`` yet; write each as it ends
+    (:func:`omopso_rl.jobs.run_folder`: one process at a time, the folder locked)."""
 
-    One process at a time: the folder is locked while this runs (:class:`jobs.FolderLock`).
-    """
-    from .outputs import STUDY_FOLDER, check_output
-
-    out = check_output(out, STUDY_FOLDER)
-    with jobs.FolderLock(out, kind="study") as lock:
-        if lock.previous and not quiet:
-            print(
-                f"omopso-rl: note: took over the lock of PID {lock.previous.get('pid')} on "
-                f"{lock.previous.get('host')}, which is gone",
-                file=sys.stderr,
-            )
-        study = open_folder(study, out, source)
-
-        def new_executor(pending: int):
-            return make_executor(study.executor, study_workers(study, pending), study.address)
-
-        def annotate(job: Job, record) -> None:
-            record.config["study"] = {"name": study.name, "seed": study.seed, "job_seed": job.seed}
-            if job.trial_seed is not None:
-                record.config["study"].update(paired=True, trial_seed=job.trial_seed)
-
-        result = jobs.run_jobs(
-            study.jobs(),
-            study.spec,
-            out,
-            new_executor,
-            marker=STUDY_FILE,
-            executor=executor,
-            function=execute,
-            annotate=annotate,
-            quiet=quiet,
-            desc="study",
-            progress=progress,
+    def open_jobs(folder: Path) -> jobs.JobSet:
+        opened = open_folder(study, folder, source)
+        return jobs.JobSet(
+            opened.jobs(),
+            opened.spec,
+            Execution(opened.executor, opened.workers, opened.address),
+            lambda: job_memory(opened),
+            lambda job: job_entry(opened, job),
+            budget_order=budget_order(opened),
         )
-        rows = budgets(study, out)
-        write_budgets(rows, out)
-    return StudyResult(result.total, result.already_done, result.completed, result.failures, rows)
 
-
-def study_workers(study: Study, pending: int) -> int | None:
-    """The parallel jobs of ``study``: as asked, but on this machine no more than its cores,
-    the pending jobs and what fits in memory (said in one line when capped)."""
-    if study.address is not None:  # a cluster: its own resources decide
-        return study.workers
-    return jobs.capped_workers(study.workers, pending, job_memory(study))
+    return jobs.run_folder(
+        out, FOLDER, open_jobs, quiet=quiet, executor=executor, progress=progress
+    )
