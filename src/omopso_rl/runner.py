@@ -225,12 +225,9 @@ def record(spec: RunSpec, result: SearchResult) -> RunRecord:
     and, on an environment, the held-out evaluation of the final policies."""
     minimise = result.policy is None  # a test problem: decision vectors, minimised objectives
     config = {
+        # the job's settings (the engine it used), as for every job of a study; policies
+        # trained elsewhere have their own architecture, in "policy"
         **new_config(spec),
-        "engine": spec.engine or DEFAULT_ENGINE,
-        # the job's settings, as for every job of a study; policies trained elsewhere have
-        # their own architecture, in "policy"
-        "hidden": list(spec.hidden),
-        "bounds": list(spec.bounds),
         "objective_names": result.objective_names,
         "n_var": result.n_var,
         "policy": None if result.policy is None else result.policy.to_dict(),

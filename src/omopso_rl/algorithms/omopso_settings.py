@@ -120,6 +120,12 @@ def _bad_coefficient(value) -> bool:
     return not 0 <= low <= high
 
 
+# The check of c1, c2 and acceleration_end: a constant or a range, never negative.
+_COEFFICIENT_RULE = _rule(
+    _bad_coefficient, "must be >= 0 or a pair 0 <= low <= high", repr, optional=True
+)
+
+
 def _check_epsilon(name: str, value: Any) -> str | None:
     if isinstance(value, str):
         return None if value == "auto" else f"epsilon must be a number or 'auto', got {value!r}"
@@ -185,19 +191,19 @@ class OMOPSOParameters:
     c1: Coefficient = _setting(
         1.5,
         "cognitive coefficient: a constant, or (low, high) drawn per particle and generation",
-        _rule(_bad_coefficient, "must be >= 0 or a pair 0 <= low <= high", repr, optional=True),
+        _COEFFICIENT_RULE,
         _as_coefficient,
     )
     c2: Coefficient = _setting(
         1.5,
         "social coefficient: a constant, or (low, high) drawn per particle and generation",
-        _rule(_bad_coefficient, "must be >= 0 or a pair 0 <= low <= high", repr, optional=True),
+        _COEFFICIENT_RULE,
         _as_coefficient,
     )
     acceleration_end: Coefficient | None = _setting(
         None,
         "None: c1, c2 as given all run; else both move linearly to this constant or range",
-        _rule(_bad_coefficient, "must be >= 0 or a pair 0 <= low <= high", repr, optional=True),
+        _COEFFICIENT_RULE,
         _as_coefficient,
     )
     acceleration_span: float = _setting(

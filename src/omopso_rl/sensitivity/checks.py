@@ -106,6 +106,23 @@ def _describe_row(sensitivity: Sensitivity, row) -> str:
     )
 
 
+def _construct_for_each(
+    algorithm: str,
+    pop_size: int,
+    n_obj: dict[str, int],
+    options: dict,
+    budget: int | None,
+    where: str,
+) -> None:
+    """Build ``algorithm`` for every number of objectives of ``n_obj``; a refusal is one line,
+    ``where`` and then the algorithm's reason."""
+    for objectives in sorted(set(n_obj.values())):
+        try:
+            construct(algorithm, pop_size, objectives, options, budget)
+        except UserError as error:
+            raise UserError(f"{where}: {error}") from None
+
+
 def check_ends(sensitivity: Sensitivity, source: str, n_obj: dict[str, int]) -> None:
     """Build each algorithm at both ends of each parameter's range, the others at default."""
     budget = _smallest_budget(sensitivity)
@@ -114,15 +131,12 @@ def check_ends(sensitivity: Sensitivity, source: str, n_obj: dict[str, int]) -> 
             for end, x in (("low", parameter.low), ("high", parameter.high)):
                 alone = replace(sensitivity, parameters=(parameter,))
                 pop_size, options = alone.options_at(algorithm, [x])
-                for objectives in sorted(set(n_obj.values())):
-                    try:
-                        construct(algorithm, pop_size, objectives, options, budget)
-                    except UserError as error:
-                        raise UserError(
-                            f"{source}: parameters.{parameter.name} = "
-                            f"[{parameter.low:g}, {parameter.high:g}]: {algorithm} refuses its "
-                            f"{end} end {parameter.value(x):g}: {error}"
-                        ) from None
+                where = (
+                    f"{source}: parameters.{parameter.name} = "
+                    f"[{parameter.low:g}, {parameter.high:g}]: {algorithm} refuses its "
+                    f"{end} end {parameter.value(x):g}"
+                )
+                _construct_for_each(algorithm, pop_size, n_obj, options, budget, where)
 
 
 def check_design(sensitivity: Sensitivity, source: str, n_obj: dict[str, int]) -> None:
@@ -132,11 +146,8 @@ def check_design(sensitivity: Sensitivity, source: str, n_obj: dict[str, int]) -
     for algorithm in sensitivity.algorithms:
         for point, row in enumerate(sensitivity.design):
             pop_size, options = sensitivity.options_at(algorithm, row)
-            for objectives in sorted(set(n_obj.values())):
-                try:
-                    construct(algorithm, pop_size, objectives, options, budget)
-                except UserError as error:
-                    raise UserError(
-                        f"{source}: design point {point} ({_describe_row(sensitivity, row)}) "
-                        f"is refused by {algorithm}: {error}"
-                    ) from None
+            where = (
+                f"{source}: design point {point} ({_describe_row(sensitivity, row)}) "
+                f"is refused by {algorithm}"
+            )
+            _construct_for_each(algorithm, pop_size, n_obj, options, budget, where)
