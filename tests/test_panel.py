@@ -257,6 +257,47 @@ def test_quality_floor_on_a_known_front(name, problem_name, generations, floor):
     assert moocore.hypervolume(random, ref=reference) < floor
 
 
+def test_agemoea2_distances_match_pymoos_and_survive_a_zero_norm():
+    from pymoo.algorithms.moo.age2 import AGEMOEA2Survival
+
+    from omopso_rl.algorithms.baselines import GuardedAGEMOEA2Survival, manifold_distances
+
+    rng = np.random.default_rng(0)
+    for p in (1.0, 0.5, 2.0, 7.3):  # both of pymoo's branches: near 1, and through midpoints
+        front = rng.uniform(0.0, 1.0, (12, 3))
+        pymoos = AGEMOEA2Survival.pairwise_distances(front, p)
+        np.testing.assert_allclose(manifold_distances(front, p), pymoos, rtol=1e-9, atol=1e-12)
+        assert np.array_equal(GuardedAGEMOEA2Survival.pairwise_distances(front, p), pymoos)
+    front = rng.uniform(0.1, 1.0, (6, 2))
+    front[2] = 0.0  # a normalised member at the origin: its p-norm is 0
+    with pytest.raises(ZeroDivisionError):
+        AGEMOEA2Survival.pairwise_distances(front, 2.0)
+    distances = GuardedAGEMOEA2Survival.pairwise_distances(front, 2.0)
+    assert np.isfinite(distances).all() and np.allclose(distances, distances.T)
+    others = np.delete(np.arange(6), 2)
+    np.testing.assert_allclose(
+        distances[np.ix_(others, others)],
+        AGEMOEA2Survival.pairwise_distances(front[others], 2.0),
+        rtol=1e-9,
+    )
+
+
+@pytest.mark.slow  # 80 generations of 100 on ZDT2
+def test_agemoea2_runs_past_pymoos_zero_division_on_zdt2():
+    # pymoo's AGE-MOEA-II stops with ZeroDivisionError in generation 76 of this run
+    algorithm = make_algorithm("agemoea2", 100, 2)
+    problem = TestProblem("zdt2")
+    _step(algorithm, problem, ("n_gen", 80), seed=0)
+    assert algorithm.n_gen == 81 and problem.n_evaluations == 8000
+    # its front here scores 0.07 (the true front 0.54); uniform random search with the same
+    # budget scores nothing
+    reference = np.full(2, 1.1)
+    assert moocore.hypervolume(algorithm.opt.get("F"), ref=reference) > 0.03
+    X = np.random.default_rng(0).uniform(problem.xl, problem.xu, (8000, problem.n_var))
+    random = problem.inner.evaluate(X, return_values_of=["F"])
+    assert moocore.hypervolume(random, ref=reference) < 0.03
+
+
 # --- sensitivity analysis ------------------------------------------------------------------------
 
 

@@ -22,7 +22,7 @@ from math import comb
 from typing import Annotated
 
 import numpy as np
-from pymoo.algorithms.moo.age2 import AGEMOEA2
+from pymoo.algorithms.moo.age2 import AGEMOEA2, AGEMOEA2Survival
 from pymoo.algorithms.moo.moead import MOEAD
 from pymoo.algorithms.moo.nsga2 import NSGA2
 from pymoo.algorithms.moo.nsga3 import NSGA3
@@ -150,8 +150,56 @@ def make_spea2(pop_size: int, n_obj: int, *, eliminate_duplicates: bool | None =
     )
 
 
+def project_on_manifold(points: np.ndarray, p: float) -> np.ndarray:
+    """Each row divided by the p-norm of its positive part; a row whose norm is 0 stays as it is."""
+    norm = np.sum(np.where(points > 0, points, 0.0) ** p, axis=-1) ** (1 / p)
+    scale = np.divide(1.0, norm, out=np.ones_like(norm), where=norm > 0)
+    return points * scale[..., None]
+
+
+def manifold_distances(front: np.ndarray, p: float) -> np.ndarray:
+    """AGE-MOEA-II's distances between the members of a normalised front on its p-manifold.
+
+    The same measure as pymoo's compiled ``pairwise_distances`` (straight lines between the
+    projected points when ``p`` is near 1, else the path through their projected midpoint), where
+    a point whose projection divides by zero (a normalised point at the origin, or one whose
+    coordinates vanish when raised to ``p``) stays where it is.
+    """
+    projected = project_on_manifold(front, p)
+    if 0.95 < p < 1.05:
+        distances = np.linalg.norm(projected[:, None] - projected[None], axis=-1)
+    else:
+        middle = project_on_manifold(0.5 * projected[:, None] + 0.5 * projected[None], p)
+        distances = np.linalg.norm(projected[:, None] - middle, axis=-1)
+        distances += np.linalg.norm(projected[None] - middle, axis=-1)
+    np.fill_diagonal(distances, 0.0)
+    return distances
+
+
+class GuardedAGEMOEA2Survival(AGEMOEA2Survival):
+    """pymoo's AGE-MOEA-II survival, which no longer stops a run by dividing by zero.
+
+    pymoo's compiled ``pairwise_distances`` raises ``ZeroDivisionError`` when a member of the
+    normalised first front has a zero p-norm (it happened on ZDT2 after 76 generations of 100).
+    Only then are the distances computed again by :func:`manifold_distances`; every other
+    generation is pymoo's own, so runs that pymoo finishes are unchanged.
+    """
+
+    @staticmethod
+    def pairwise_distances(front: np.ndarray, p: float) -> np.ndarray:
+        try:
+            return AGEMOEA2Survival.pairwise_distances(front, p)
+        except ZeroDivisionError:
+            return manifold_distances(front, p)
+
+
 def make_agemoea2(
     pop_size: int, n_obj: int, *, eliminate_duplicates: bool | None = None
 ) -> Algorithm:
-    """AGE-MOEA-II with pymoo's defaults (SBX, polynomial mutation, ``pop_size`` offspring)."""
-    return AGEMOEA2(pop_size=pop_size, **_given(eliminate_duplicates=eliminate_duplicates))
+    """AGE-MOEA-II with pymoo's defaults (SBX, polynomial mutation, ``pop_size`` offspring).
+
+    Its survival is :class:`GuardedAGEMOEA2Survival`, pymoo's with a guard for a zero norm.
+    """
+    algorithm = AGEMOEA2(pop_size=pop_size, **_given(eliminate_duplicates=eliminate_duplicates))
+    algorithm.survival = GuardedAGEMOEA2Survival()
+    return algorithm
