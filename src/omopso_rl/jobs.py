@@ -46,6 +46,7 @@ from .executors import Execution, JobFailure, report_progress
 from .locks import LOCK_FILE, FolderLock
 from .outputs import OutputKind, check_output, write_text_atomic, writing
 from .progress import JobsProgress
+from .reuse import reuse_runs
 from .runfolder import RunRecord, is_partial, load_run, write_run
 from .runner import RunSpec, package_versions
 from .runner import run as run_spec
@@ -306,9 +307,10 @@ def _write_outcome(
 
 @dataclass
 class JobsResult:
-    """What one invocation did: its jobs, those done before, those done now, those that
-    failed; the budgets of every finished run, and what the command made of the runs once
-    all were done (a sensitivity analysis's ``summary.json``; None otherwise)."""
+    """What one invocation did: its jobs, those done before, those done now (run, or copied
+    from another folder: ``reused``), those that failed; the budgets of every finished run,
+    and what the command made of the runs once all were done (a sensitivity analysis's
+    ``summary.json``; None otherwise)."""
 
     total: int
     already_done: int
@@ -316,6 +318,7 @@ class JobsResult:
     failures: list[tuple[Any, JobFailure]]
     budgets: list[dict] = field(default_factory=list)
     summary: dict | None = None
+    reused: list = field(default_factory=list)  # of ``completed``: copied from another folder
 
     @property
     def ok(self) -> bool:
@@ -335,8 +338,11 @@ def run_jobs(
     quiet: bool = False,
     desc: str = "study",
     progress: JobsProgress | None = None,
+    reuse: Sequence[Path] = (),
 ) -> JobsResult:
     """Run every job of ``jobs`` that has no run folder in ``out`` yet; write each as it ends.
+    A job whose run one of the folders ``reuse`` already holds has it copied instead
+    (:func:`omopso_rl.reuse.reuse_runs`).
 
     The caller holds the folder's :class:`FolderLock` and has opened it (``marker`` is its
     identity file). The jobs run on ``executor`` if given, else on ``make_executor(number of
@@ -351,7 +357,14 @@ def run_jobs(
     pending = pending_jobs(jobs, spec, out)
     already_done = len(jobs) - len(pending)
     failures: list[tuple[JobT, JobFailure]] = []
-    completed: list[JobT] = []
+    reused: list[JobT] = []
+    if reuse and pending:
+        with writing(out):
+            reused = reuse_runs(pending, spec, out, reuse, annotate)
+        if reused and not quiet:
+            print(f"{desc}: {len(reused)} runs copied from {', '.join(map(str, reuse))}")
+        pending = [job for job in pending if job not in reused]
+    completed: list[JobT] = list(reused)
     if pending:
         own = executor is None
         if own:
@@ -394,7 +407,7 @@ def run_jobs(
             if own:
                 executor.close()
     write_failures(failures, out)
-    return JobsResult(len(jobs), already_done, completed, failures)
+    return JobsResult(len(jobs), already_done, completed, failures, reused=reused)
 
 
 # --------------------------------------------------------------------------------------------
@@ -441,8 +454,10 @@ def run_folder(
     quiet: bool = False,
     executor=None,
     progress: JobsProgress | None = None,
+    reuse: Sequence[Path] = (),
 ) -> JobsResult:
-    """Run every job without a run folder in ``out`` yet; write each as it ends.
+    """Run every job without a run folder in ``out`` yet (or copy its run from one of the
+    folders ``reuse``, where one holds it); write each as it ends.
 
     ``out`` is checked (``kind.output``) and locked (:class:`FolderLock`; a lock taken over
     from a process that is gone is said in one line unless ``quiet``); ``open_jobs(out)``
@@ -474,6 +489,7 @@ def run_folder(
             quiet=quiet,
             desc=kind.tag,
             progress=progress,
+            reuse=reuse,
         )
         order = found.jobs if found.budget_order is None else found.budget_order
         result.budgets = budgets(order, out, kind.budget_key)

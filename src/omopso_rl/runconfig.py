@@ -14,7 +14,7 @@ A version this package does not know is refused in one line.
 from __future__ import annotations
 
 import copy
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, fields, replace
 from typing import Any
 
 from .errors import UserError
@@ -69,6 +69,19 @@ class RunConfig:
 
     def to_dict(self) -> dict:
         return copy.deepcopy(self.entries)
+
+    def defines(self, run: RunDefinition) -> bool:
+        """Whether this is the config of the run that ``run`` defines: every setting that
+        decides a result alike (the engine resolved to its default; the number of evaluation
+        workers decides none)."""
+
+        def settings(of: RunDefinition) -> dict:
+            values = {f.name: _json(getattr(of, f.name)) for f in fields(RunDefinition)}
+            values["engine"] = of.engine or DEFAULT_ENGINE
+            del values["workers"]
+            return values
+
+        return settings(self.run) == settings(run)
 
     @classmethod
     def of(cls, entries: dict) -> RunConfig:

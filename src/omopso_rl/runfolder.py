@@ -244,6 +244,29 @@ def _write_run(path: Path, record: RunRecord) -> Path:
     return path
 
 
+def copy_run(source: str | Path, path: str | Path, config: dict) -> Path:
+    """Copy the run folder ``source`` to ``path`` (which must not exist yet), atomically, with
+    ``config`` as its config.json; every other file is copied byte for byte."""
+    source, path = Path(source), Path(path)
+    config_text = _config_text(config)
+    with writing(path):
+        path.parent.mkdir(parents=True, exist_ok=True)
+        partial = Path(tempfile.mkdtemp(prefix=f".{path.name}{PARTIAL_MARK}", dir=path.parent))
+        try:
+            for child in sorted(source.iterdir()):
+                if child.is_file() and child.name != "config.json":
+                    shutil.copyfile(child, partial / child.name)
+            (partial / "config.json").write_text(config_text)
+            for child in partial.iterdir():
+                with open(child, "rb") as handle:
+                    os.fsync(handle.fileno())
+            move_into_place(partial, path)
+        except BaseException:
+            shutil.rmtree(partial, ignore_errors=True)
+            raise
+    return path
+
+
 def spec_options(spec: PolicySpec) -> dict:
     """The optional policy fields that differ from the paper's policy (none for it)."""
     return {key: value for key, value in spec.to_dict().items() if key in OPTIONAL_FIELDS}

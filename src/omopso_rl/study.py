@@ -19,6 +19,7 @@ Starting the same study again runs only the jobs without a run folder.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
@@ -357,6 +358,19 @@ def budget_table(rows: list[dict]) -> str:
 # Running
 
 
+def check_reuse(folders: Sequence[str | Path], out: str | Path) -> list[Path]:
+    """The study folders ``folders`` to copy runs from, checked: each must exist, be a study
+    folder (it holds ``study.json``) and not be ``out`` itself."""
+    checked_folders = []
+    for folder in map(Path, folders):
+        if not (folder / STUDY_FILE).is_file():
+            raise UserError(f"--reuse {folder}: not a study folder (it has no {STUDY_FILE})")
+        if Path(out).exists() and folder.resolve() == Path(out).resolve():
+            raise UserError(f"--reuse {folder}: that is the study folder itself")
+        checked_folders.append(folder)
+    return checked_folders
+
+
 def job_entry(study: Study, job: Job) -> dict:
     """What each run's ``config.json`` says of its study (under ``"study"``)."""
     entry: dict = {"name": study.name, "seed": study.seed, "job_seed": job.seed}
@@ -373,9 +387,13 @@ def run_study(
     quiet: bool = False,
     executor=None,
     progress=None,
+    reuse: Sequence[Path] = (),
 ) -> jobs.JobsResult:
     """Run every job of ``study`` that has no run folder in ``out`` yet; write each as it ends
-    (:func:`omopso_rl.jobs.run_folder`: one process at a time, the folder locked)."""
+    (:func:`omopso_rl.jobs.run_folder`: one process at a time, the folder locked). A job whose
+    run a study folder of ``reuse`` already holds, with the same settings and package
+    versions, has that run copied instead of run again (its seed depends only on the study's
+    seed, environment, algorithm and trial)."""
 
     def open_jobs(folder: Path) -> jobs.JobSet:
         opened = open_folder(study, folder, source)
@@ -389,5 +407,5 @@ def run_study(
         )
 
     return jobs.run_folder(
-        out, FOLDER, open_jobs, quiet=quiet, executor=executor, progress=progress
+        out, FOLDER, open_jobs, quiet=quiet, executor=executor, progress=progress, reuse=reuse
     )

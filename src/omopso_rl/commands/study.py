@@ -9,7 +9,14 @@ from ..algorithms.registry import ALGORITHMS
 from ..executors import check_reachable
 from ..outputs import STUDY_FOLDER, check_output
 from ..settings import SETTINGS
-from ..study import BUDGETS_FILE, FAILURES_FILE, budget_table, load_study, run_study
+from ..study import (
+    BUDGETS_FILE,
+    FAILURES_FILE,
+    budget_table,
+    check_reuse,
+    load_study,
+    run_study,
+)
 from .common import add_setting_option, comma_items, positive_int, report_failures
 from .run import registry_names
 
@@ -67,6 +74,15 @@ def add_parser(subparsers) -> None:
     parser.add_argument(
         "--address", help="address of an existing Ray cluster, with --executor ray (default: none)"
     )
+    parser.add_argument(
+        "--reuse",
+        action="append",
+        default=[],
+        metavar="FOLDER",
+        help="another study folder whose finished runs are copied where they are the runs "
+        "this study would make (the same environment, algorithm, trial, settings and job seed, "
+        "made with the same package versions), instead of running them again; may be repeated",
+    )
     parser.add_argument("--quiet", action="store_true", help="no progress display")
     parser.set_defaults(handler=run)
 
@@ -84,16 +100,18 @@ def run(args: argparse.Namespace) -> int:
         "address": args.address,
     }
     study = load_study(args.study_file, overrides)
+    reuse = check_reuse(args.reuse, args.out)
     if study.address is not None:  # before the folder is opened: nothing is written
         check_reachable(study.address)
     out = Path(args.out)
-    result = run_study(study, out, source=args.study_file, quiet=args.quiet)
+    result = run_study(study, out, source=args.study_file, quiet=args.quiet, reuse=reuse)
     if not result.completed and not result.failures:
         print(f"study {out} is complete: {result.total} runs, nothing to do")
     else:
+        copied = f", {len(result.reused)} of them copied" if result.reused else ""
         print(
             f"study {out}: {result.already_done + len(result.completed)} of {result.total} runs "
-            f"done ({len(result.completed)} now), {len(result.failures)} failed"
+            f"done ({len(result.completed)} now{copied}), {len(result.failures)} failed"
         )
     if result.budgets:
         print(budget_table(result.budgets))
