@@ -103,6 +103,39 @@ def test_jobs_in_a_log_write_one_line_per_event_and_rate_limited_progress():
     assert lines[-1] == "study: failed: env b trial 0: ValueError: bad"
 
 
+class KindJob:
+    def __init__(self, env_id: str, algorithm: str, trial: int) -> None:
+        self.env_id, self.algorithm, self.trial = env_id, algorithm, trial
+        self.label = f"{env_id} {algorithm} trial {trial}"
+
+
+def test_the_time_left_is_guessed_from_jobs_of_the_same_kind():
+    stream, clock = io.StringIO(), Clock()
+    jobs = [KindJob("a", "x", t) for t in range(3)] + [KindJob("b", "x", t) for t in range(2)]
+    progress = JobsProgress(
+        5, 0, stream=stream, terminal=False, clock=clock, desc="study", pending=jobs
+    )
+    for job, seconds in zip(jobs[:2] + jobs[3:4], (100.0, 100.0, 300.0), strict=True):
+        progress.started(job, 1)
+        clock.now += seconds
+        progress.finished(job)
+    # left: one job of a (100 s) and one of b (300 s), one at a time; the mean of every job
+    # so far would say 2 x 500 / 3 s
+    assert progress._counts() == "3/5 done, 0 running, about 6m40s left"
+    progress.started(jobs[2], 1)
+    progress.started(jobs[4], 1)
+    # both run side by side for 50 s: 50 s and 250 s of work left, divided by the jobs run
+    # side by side on average (600 s of work in 550 s)
+    clock.now += 50.0
+    assert progress._counts().endswith("about 4m35s left")
+    progress.close()
+    no_kind = JobsProgress(3, 0, stream=io.StringIO(), terminal=False, clock=Clock())
+    no_kind.started(FakeJob("one"), 1)
+    no_kind.clock.now = 30.0
+    no_kind.finished(FakeJob("one"))
+    assert no_kind._counts() == "1/3 done, 0 running, about 1m00s left"
+
+
 def test_jobs_on_a_terminal_show_a_bar_per_running_job():
     stream = io.StringIO()
     progress = JobsProgress(2, 0, stream=stream, terminal=True, desc="study")

@@ -370,7 +370,9 @@ def run_jobs(
         if own:
             executor = make_executor(len(pending))
         if progress is None:
-            progress = JobsProgress(len(jobs), already_done, quiet=quiet, desc=desc)
+            progress = JobsProgress(
+                len(jobs), already_done, quiet=quiet, desc=desc, pending=pending
+            )
         specs = {job: spec(job) for job in pending}
         try:
             items = [(job, specs[job]) for job in pending]

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import sys
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import Any, TextIO
 
 from tqdm import tqdm
@@ -130,8 +130,24 @@ class RunProgress:
             self.bar.close()
 
 
+def _kind(job) -> tuple:
+    """What the time of a job is guessed from: its environment and algorithm, where it has them."""
+    return (getattr(job, "env_id", None), getattr(job, "algorithm", None))
+
+
+def _mean(values: list[float]) -> float | None:
+    return sum(values) / len(values) if values else None
+
+
 class JobsProgress:
-    """Jobs done, running, failed and lost, and each running job's own progress."""
+    """Jobs done, running, failed and lost, and each running job's own progress.
+
+    The time left is guessed from the jobs that finished in this invocation. Given the jobs
+    still to run (``pending``), each is guessed to take as long as those of its environment and
+    algorithm did (else of its environment, else of any kind), less what a running one has had,
+    and the sum is divided by the number of jobs that ran side by side on average; else every
+    job left is taken to cost the mean so far.
+    """
 
     def __init__(
         self,
@@ -143,6 +159,7 @@ class JobsProgress:
         terminal: bool | None = None,
         interval: float = 60.0,
         clock: Callable[[], float] = time.monotonic,
+        pending: Sequence | None = None,
     ) -> None:
         self.stream = stream or sys.stderr
         self.terminal = _is_terminal(self.stream) if terminal is None else terminal
@@ -156,6 +173,10 @@ class JobsProgress:
         self.start = clock()
         self.finished_now = 0
         self.jobs: dict[Any, dict] = {}  # running job -> its rate, bar and last line time
+        self.pending = None if pending is None else list(pending)
+        self.ended: set = set()  # the jobs of pending that finished (or failed)
+        self.began: dict[Any, float] = {}  # running job -> when it started
+        self.seconds: dict[tuple, list[float]] = {}  # kind -> how long its finished jobs took
         self.bar = None
         if self.terminal and not quiet:
             self.bar = tqdm(
@@ -187,14 +208,35 @@ class JobsProgress:
         if self.failed:
             text += f", {self.failed} failed"
         if self.finished_now:
-            left = (self.total - self.done) * (self.clock() - self.start) / self.finished_now
-            text += f", about {duration(left)} left"
+            text += f", about {duration(self._left())} left"
         return text
+
+    def _left(self) -> float:
+        """Seconds left, guessed (see the class)."""
+        now = self.clock()
+        if self.pending is None or not self.seconds:
+            return (self.total - self.done) * (now - self.start) / self.finished_now
+        every = [t for times in self.seconds.values() for t in times]
+        work = 0.0
+        for job in self.pending:
+            if job in self.ended:
+                continue
+            env = _kind(job)[0]
+            same_env = [t for kind, times in self.seconds.items() if kind[0] == env for t in times]
+            guesses = (_mean(self.seconds.get(_kind(job), [])), _mean(same_env), _mean(every))
+            guess = next(g for g in guesses if g is not None)
+            if job in self.began:
+                guess = max(0.0, guess - (now - self.began[job]))
+            work += guess
+        busy = sum(every) + sum(now - began for began in self.began.values())
+        side_by_side = busy / (now - self.start) if now > self.start else 1.0
+        return work / max(side_by_side, 1.0)
 
     # --- events ---
 
     def started(self, job, total_generations: int | None = None) -> None:
         self.running += 1
+        self.began[job] = self.clock()
         entry = {"rate": GenerationRate(total_generations or 0), "last": None, "bar": None}
         self.jobs[job] = entry
         if self.bar is not None and total_generations:
@@ -235,11 +277,16 @@ class JobsProgress:
 
     def _end(self, job) -> None:
         self.running -= 1
+        self.began.pop(job, None)
         entry = self.jobs.pop(job, None)
         if entry is not None and entry["bar"] is not None:
             entry["bar"].close()
 
     def finished(self, job, failure=None) -> None:
+        began = self.began.get(job)
+        if began is not None:
+            self.seconds.setdefault(_kind(job), []).append(self.clock() - began)
+        self.ended.add(job)
         self._end(job)
         self.done += 1
         self.finished_now += 1
