@@ -80,7 +80,7 @@ def test_the_runs_of_another_study_are_copied_not_run(first, tmp_path):
             assert (mine / name).read_bytes() == (theirs / name).read_bytes(), name
         config = json.loads((mine / "config.json").read_text())
         assert config["study"]["name"] == "grown"
-        assert config == json.loads((theirs / "config.json").read_text())
+        assert (mine / "config.json").read_bytes() == (theirs / "config.json").read_bytes()
         assert load_run(mine).config == config
     budgets = (tmp_path / "grown" / "budgets.csv").read_text()
     assert budgets == (tmp_path / "fresh" / "budgets.csv").read_text()
