@@ -326,6 +326,20 @@ def test_runs_outside_a_study_and_single_trials(tmp_path):
     ]
 
 
+def test_an_interim_report_of_the_first_trials_is_the_report_of_those_runs(study, tmp_path):
+    first = tmp_path / "first"  # the study as it stood after its first two trials
+    shutil.copytree(study, first, ignore=shutil.ignore_patterns("trial_02", "trial_03"))
+    assert main(["report", str(study), "--out", str(tmp_path / "interim"), "--trials", "2"]) == 0
+    assert main(["report", str(first), "--out", str(tmp_path / "whole")]) == 0
+    interim, whole = tmp_path / "interim", tmp_path / "whole"
+    for name in ("table.csv", "table_utility.csv", "ranks.md", "final_indicators.csv"):
+        assert (interim / name).read_bytes() == (whole / name).read_bytes(), name
+    summary = json.loads((interim / "summary.json").read_text())
+    assert summary["n_runs"] == len(ENVIRONMENTS) * len(RADIUS) * 2
+    command = json.loads((interim / "provenance.json").read_text())["report"]["command"]
+    assert command.endswith("--trials 2")
+
+
 def test_user_mistakes_raise_one_line_errors(study, tmp_path, capsys):
     with pytest.raises(UserError, match="no run folders"):
         build_report(tmp_path, tmp_path / "out")

@@ -9,7 +9,7 @@ from ..algorithms.registry import ALGORITHMS
 from ..errors import UserError
 from ..outputs import REPORT_FOLDER, check_output, writing
 from ..report import build_report
-from .common import folder_path
+from .common import folder_path, positive_int
 
 
 def add_parser(subparsers) -> None:
@@ -70,6 +70,14 @@ def add_parser(subparsers) -> None:
         "plays them",
     )
     parser.add_argument(
+        "--trials",
+        type=positive_int,
+        default=None,
+        metavar="N",
+        help="only the first N trials of every job (trials 0 .. N-1): an interim report of a "
+        "study still running, whose first trials are whole (default: every trial)",
+    )
+    parser.add_argument(
         "--force",
         action="store_true",
         help="rewrite an existing report folder (only a folder this command wrote)",
@@ -84,6 +92,10 @@ def _command(args: argparse.Namespace) -> list[str]:
         command += ["--out", str(args.out)]
     command += ["--x-axis", args.x_axis, "--returns", args.returns, "--hv", args.hv]
     command += ["--reference", args.reference]
+    if args.test is not None:
+        command += ["--test", args.test]
+    if args.trials is not None:
+        command += ["--trials", str(args.trials)]
     command += [flag for flag, on in (("--videos", args.videos), ("--force", args.force)) if on]
     return command
 
@@ -107,6 +119,7 @@ def run(args: argparse.Namespace) -> int:
             test=args.test,
             force=args.force,
             command=_command(args),
+            trials=args.trials,
         )
     skipped = len(summary["skipped_runs"])
     note = f", {skipped} skipped" if skipped else ""

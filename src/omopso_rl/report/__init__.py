@@ -110,6 +110,7 @@ def build_report(
     test: str | None = None,
     force: bool = True,
     command: list[str] | None = None,
+    trials: int | None = None,
 ) -> dict:
     """Write the whole report of the runs under ``results_dir`` into ``out_dir``; return summary.
 
@@ -124,6 +125,8 @@ def build_report(
     in one line, before anything is written, as it does without imageio-ffmpeg.
     ``force``: replace a report folder already at ``out_dir`` (never any other folder).
     ``command``: the command line that made the report, for ``provenance.json`` and the page.
+    ``trials``: only the runs of trials ``0 .. trials-1`` (an interim report of a study that
+    is still running: it runs trial by trial, so its first trials are whole).
 
     The report is built in a temporary folder beside ``out_dir`` and moved into place once
     complete, under a lock (``.<name>.lock`` beside it): an interruption or a full disk leaves
@@ -146,7 +149,7 @@ def build_report(
         remove_leftovers(out_dir)  # of an interrupted report: it may put the old one back
         check_output(out_dir, REPORT_FOLDER, force)  # again: another process may have written it
         with building(out_dir) as partial:
-            study = load_study(results_dir, returns, test, warn)
+            study = load_study(results_dir, returns, test, warn, trials)
             numbers = compute(study, x_axis, returns, hv, reference_algorithm, warn)
             info = provenance(results_dir, numbers.runs, command)
             return write_files(

@@ -111,8 +111,11 @@ def _run_result(record) -> RunResult:
     )
 
 
-def load_results(results_dir: str | Path, warn: Warn = warn_stderr) -> tuple[list, list]:
-    """Every readable run under ``results_dir`` and the skipped ones as (path, reason) pairs."""
+def load_results(
+    results_dir: str | Path, warn: Warn = warn_stderr, trials: int | None = None
+) -> tuple[list, list]:
+    """Every readable run under ``results_dir`` (with ``trials``, only those of trials
+    ``0 .. trials-1``) and the skipped ones as (path, reason) pairs."""
     results_dir = Path(results_dir)
     if not results_dir.is_dir():
         raise UserError(f"{results_dir}: no such directory")
@@ -135,6 +138,8 @@ def load_results(results_dir: str | Path, warn: Warn = warn_stderr) -> tuple[lis
         except UserError as error:
             skip(path, str(error))
     check_one_study(results_dir, records)
+    if trials is not None:
+        records = [r for r in records if r.trial is None or r.trial < trials]
     for record in records:
         assert record.path is not None  # a loaded run knows its folder
         path = Path(record.path)
@@ -252,12 +257,17 @@ class StudyRuns:
 
 
 def load_study(
-    results_dir: str | Path, returns: str, test: str | None, warn: Warn = warn_stderr
+    results_dir: str | Path,
+    returns: str,
+    test: str | None,
+    warn: Warn = warn_stderr,
+    trials: int | None = None,
 ) -> StudyRuns:
-    """The runs under ``results_dir`` for a report on ``returns`` with ``test`` (None: the
-    study's default); one-line UserErrors as :func:`load_results`, :func:`choose_test` and,
-    with held-out returns, :func:`require_held_out` give them."""
-    runs, skipped = load_results(results_dir, warn)
+    """The runs under ``results_dir`` (of the first ``trials`` trials, if given) for a report
+    on ``returns`` with ``test`` (None: the study's default); one-line UserErrors as
+    :func:`load_results`, :func:`choose_test` and, with held-out returns,
+    :func:`require_held_out` give them."""
+    runs, skipped = load_results(results_dir, warn, trials)
     paired, test = choose_test(runs, test)
     held_out_episodes = require_held_out(runs, results_dir) if returns == "held-out" else None
     return StudyRuns(results_dir, runs, skipped, paired, test, held_out_episodes)
