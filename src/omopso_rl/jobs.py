@@ -371,7 +371,7 @@ def run_jobs(
             executor = make_executor(len(pending))
         if progress is None:
             progress = JobsProgress(
-                len(jobs), already_done, quiet=quiet, desc=desc, pending=pending
+                len(jobs), already_done + len(reused), quiet=quiet, desc=desc, pending=pending
             )
         specs = {job: spec(job) for job in pending}
         try:
