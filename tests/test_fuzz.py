@@ -47,8 +47,9 @@ UNINSTALLED = [
     for env_id in ("mo-lunar-lander-v3", "mo-supermario-v0", "mo-highway-v0")
     if missing_packages(env_id)[0]
 ]
-# Options where a huge number is a valid (if pointless) choice: capped, or a cap beyond the limit.
-HUGE_IS_VALID = {"workers", "max_episode_steps"}
+# Options where a huge number is a valid (if pointless) choice: capped, a cap beyond the limit,
+# or (report --trials) every trial.
+HUGE_IS_VALID = {"workers", "max_episode_steps", "first_trials"}
 BY_DEST = {
     "env": ["", "nope", "mo-swimmer", "../x", *UNINSTALLED],
     "algorithm": ["", "nope", "NSGA2"],
@@ -58,6 +59,7 @@ BY_DEST = {
     "policies": ["", "abc", "-1", "99", "1,,x", "0,,1", "0,", "knees"],
     "envs": ["mo-swimmer-v5,", *UNINSTALLED],
     "algorithms": ["nsga2,,moead"],
+    "reuse": ["", "{missing}", "{file}", "{dir}", "{foreign}", "{results}"],
 }
 OUT_BY_COMMAND = {
     "run": ["{file}", "{foreign}"],

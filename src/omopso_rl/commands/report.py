@@ -71,6 +71,7 @@ def add_parser(subparsers) -> None:
     )
     parser.add_argument(
         "--trials",
+        dest="first_trials",
         type=positive_int,
         default=None,
         metavar="N",
@@ -94,8 +95,8 @@ def _command(args: argparse.Namespace) -> list[str]:
     command += ["--reference", args.reference]
     if args.test is not None:
         command += ["--test", args.test]
-    if args.trials is not None:
-        command += ["--trials", str(args.trials)]
+    if args.first_trials is not None:
+        command += ["--trials", str(args.first_trials)]
     command += [flag for flag, on in (("--videos", args.videos), ("--force", args.force)) if on]
     return command
 
@@ -119,7 +120,7 @@ def run(args: argparse.Namespace) -> int:
             test=args.test,
             force=args.force,
             command=_command(args),
-            trials=args.trials,
+            trials=args.first_trials,
         )
     skipped = len(summary["skipped_runs"])
     note = f", {skipped} skipped" if skipped else ""
