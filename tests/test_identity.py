@@ -41,7 +41,10 @@ REPORT_FILES = ("table.csv", "table.md", "final_indicators.csv", "indicators.csv
 # sha256 of each file (first 16 hex digits), recorded before the redesign. The report's five
 # were recorded again when the report changed its format on purpose (arrows that speak for the
 # row, legends, EUM and cardinality rows); its HV, IGD+ and GD+ rows were checked to be the
-# same bytes as the old report's on the same runs. The run files' hashes never changed.
+# same bytes as the old report's on the same runs. The run files' hashes never changed. The
+# two files with EUM rows were pinned again when EUM became the same bits on every CPU (its
+# weights shipped, its sums in a fixed order): before, they differed between an AVX-512 machine
+# and one without it.
 PINNED: dict[str, str] = {
     "mo-hopper-v5/moead/trial_00/front.csv": "0edb6cf392f8febb",
     "mo-hopper-v5/moead/trial_00/held_out.csv": "38e8864cd0d1aa65",
@@ -91,8 +94,8 @@ PINNED: dict[str, str] = {
     "mo-swimmer-v5/smsemoa/trial_00/held_out.csv": "b6657670d5fd1566",
     "mo-swimmer-v5/smsemoa/trial_00/history.csv": "918f17a4ec1787fb",
     "mo-swimmer-v5/smsemoa/trial_00/history_fronts.csv": "da7cc4190c2150f4",
-    "report/final_indicators.csv": "283c35530e7a447a",
-    "report/indicators.csv": "f7526a3fc5a473d1",
+    "report/final_indicators.csv": "0948faf85401929b",
+    "report/indicators.csv": "c0fa55a094229c0b",
     "report/ranks.md": "50cf4bf06faa4084",
     "report/table.csv": "cdd400e621a497de",
     "report/table.md": "07adf06c8422bb03",

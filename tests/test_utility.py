@@ -17,6 +17,7 @@ from pymoo.util.ref_dirs import get_reference_directions
 
 from omopso_rl.cli import main
 from omopso_rl.indicators import (
+    SHIPPED_WEIGHTS,
     cardinality,
     expected_utility,
     non_dominated,
@@ -61,13 +62,25 @@ def test_cardinality_counts_distinct_non_dominated_points():
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("m", [2, 3, 4])
+@pytest.mark.parametrize("m", [*SHIPPED_WEIGHTS, 9])
 def test_weights_are_fifty_riesz_energy_directions_with_seed_42(m):
     weights = utility_weights(m)
     assert weights.shape == (50, m)
     np.testing.assert_allclose(weights.sum(axis=1), 1.0, atol=1e-12)
     assert np.all(weights >= 0)
-    np.testing.assert_array_equal(weights, get_reference_directions("energy", m, 50, seed=42))
+    # the shipped sets are pymoo's; its optimisation may differ in the last bits on another CPU
+    pymoo = get_reference_directions("energy", m, 50, seed=42)
+    np.testing.assert_allclose(weights, pymoo, rtol=0, atol=1e-9)
+
+
+def test_eum_sums_each_weighted_return_one_objective_at_a_time():
+    # the same bits whatever the order of the points or of the weights: no BLAS kernel decides
+    rng = np.random.default_rng(7)
+    front, weights = rng.normal(size=(30, 3)) * 100, rng.dirichlet(np.ones(3), size=50)
+    exact = np.mean(np.max(weights @ front.T, axis=1))
+    value = expected_utility(front, weights)
+    assert value == pytest.approx(exact, rel=1e-12)
+    assert expected_utility(front[::-1], weights[::-1]) == value
 
 
 @pytest.mark.slow
@@ -75,7 +88,9 @@ def test_weights_are_fifty_riesz_energy_directions_with_seed_42(m):
 @needs_morl
 @pytest.mark.parametrize("m", [2, 3, 4])
 def test_eum_equals_morl_baselines(m):
-    np.testing.assert_array_equal(utility_weights(m), np.array(equally_spaced_weights(m, 50)))
+    np.testing.assert_allclose(
+        utility_weights(m), np.array(equally_spaced_weights(m, 50)), rtol=0, atol=1e-9
+    )
     rng = np.random.default_rng(m)
     for size in (1, 5, 40):
         front = non_dominated(rng.normal(scale=10.0, size=(size, m)) + 3.0)

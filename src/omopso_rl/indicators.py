@@ -27,7 +27,10 @@ The MORL literature's two further numbers (:data:`UTILITY_NAMES`), reported besi
   ``W`` of :func:`utility_weights` of the best weighted-sum return on the front,
   ``mean_w max_p w . p``, in reward units (raw returns, higher is better). ``W`` is
   morl-baselines' ``equally_spaced_weights(m, 50)``: pymoo's Riesz s-energy directions, 50 of
-  them, seed 42, so that a value compares with the MORL papers that use it;
+  them, seed 42, so that a value compares with the MORL papers that use it. That optimisation's
+  last bits depend on the CPU's vector instructions, so the sets for 2 to 8 objectives are
+  shipped (``data/eum_weights_<m>.csv``, made by pymoo with that seed) and ``w . p`` is summed
+  one objective at a time: EUM is the same number on every machine;
 - ``cardinality``: the number of distinct points on the non-dominated front.
 
 Rows holding a non-finite value are left out; an empty front scores HV 0 and IGD+/GD+ NaN
@@ -36,9 +39,11 @@ Rows holding a non-finite value are left out; an empty front scores HV 0 and IGD
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from functools import lru_cache
+from importlib import resources
 
 import moocore
 import numpy as np
@@ -222,8 +227,15 @@ def compute_indicators(
     return {name: function(points, reference) for name, function in functions.items()}
 
 
+SHIPPED_WEIGHTS = range(2, 9)  # objectives whose EUM weight set is data/eum_weights_<m>.csv
+
+
 @lru_cache(maxsize=16)
 def _utility_weights(n_objectives: int, n_weights: int, seed: int) -> np.ndarray:
+    if n_objectives in SHIPPED_WEIGHTS and (n_weights, seed) == (EUM_WEIGHTS, EUM_SEED):
+        text = resources.files("omopso_rl").joinpath(f"data/eum_weights_{n_objectives}.csv")
+        rows = text.read_text(encoding="utf-8").splitlines()[1:]
+        return np.array([[float(x) for x in row.split(",")] for row in rows])
     return get_reference_directions("energy", n_objectives, n_weights, seed=seed)
 
 
@@ -240,7 +252,11 @@ def expected_utility(points: np.ndarray, weights: np.ndarray | None = None) -> f
     if len(points) == 0:
         return float("nan")
     weights = utility_weights(points.shape[1]) if weights is None else np.asarray(weights)
-    return float(np.mean(np.max(weights @ points.T, axis=1)))
+    # w . p one objective at a time, then an exact mean: no BLAS kernel picks the order
+    utility = weights[:, :1] * points[:, 0]
+    for j in range(1, points.shape[1]):
+        utility = utility + weights[:, j : j + 1] * points[:, j]
+    return math.fsum(utility.max(axis=1)) / len(weights)
 
 
 def cardinality(points: np.ndarray) -> float:
