@@ -43,8 +43,8 @@ REPORT_FILES = ("table.csv", "table.md", "final_indicators.csv", "indicators.csv
 # row, legends, EUM and cardinality rows); its HV, IGD+ and GD+ rows were checked to be the
 # same bytes as the old report's on the same runs. The run files' hashes never changed. The
 # two files with EUM rows were pinned again when EUM became the same bits on every CPU (its
-# weights shipped, its sums in a fixed order): before, they differed between an AVX-512 machine
-# and one without it.
+# weights shipped, its sums in a fixed order): before, they differed between an Intel Xeon
+# and an AMD EPYC.
 PINNED: dict[str, str] = {
     "mo-hopper-v5/moead/trial_00/front.csv": "0edb6cf392f8febb",
     "mo-hopper-v5/moead/trial_00/held_out.csv": "38e8864cd0d1aa65",
