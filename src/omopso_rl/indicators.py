@@ -27,10 +27,10 @@ The MORL literature's two further numbers (:data:`UTILITY_NAMES`), reported besi
   ``W`` of :func:`utility_weights` of the best weighted-sum return on the front,
   ``mean_w max_p w . p``, in reward units (raw returns, higher is better). ``W`` is
   morl-baselines' ``equally_spaced_weights(m, 50)``: pymoo's Riesz s-energy directions, 50 of
-  them, seed 42, so that a value compares with the MORL papers that use it. That optimisation's
-  last bits depend on the CPU's vector instructions, so the sets for 2 to 8 objectives are
-  shipped (``data/eum_weights_<m>.csv``, made by pymoo with that seed) and ``w . p`` is summed
-  one objective at a time: EUM is the same number on every machine;
+  them, seed 42, so that a value compares with the MORL papers that use it. That optimisation
+  and a BLAS matrix product can differ in their last bits between CPUs, so the sets for 2 to 8
+  objectives are shipped (``data/eum_weights_<m>.csv``, made by pymoo with that seed) and
+  ``w . p`` is summed one objective at a time: EUM is the same number on every machine;
 - ``cardinality``: the number of distinct points on the non-dominated front.
 
 Rows holding a non-finite value are left out; an empty front scores HV 0 and IGD+/GD+ NaN
