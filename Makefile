@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 MORL_STAMP := $(VENV)/.installed-morl
 
-.PHONY: demo test test-fast install install-morl lint clean
+.PHONY: demo test test-fast install install-morl lint eum-weights clean
 
 $(STAMP): pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(VENV)
@@ -48,6 +48,11 @@ lint: $(STAMP)
 	$(BIN)/ruff format --check src tests benchmarks
 	$(BIN)/mypy src/omopso_rl
 	$(BIN)/lint-imports
+
+## Remake the EUM weight sets that ship with the package (src/omopso_rl/data/eum_weights_<m>.csv,
+## 2 to 8 objectives) with pymoo; `git diff` then shows whether this CPU gives other bits.
+eum-weights: $(STAMP)
+	$(BIN)/python -c "from omopso_rl.indicators import make_shipped_weights as m; m('src/omopso_rl/data')"
 
 clean:
 	rm -rf $(VENV) results

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import csv
 import json
+from importlib import resources
 
 import numpy as np
 import pytest
@@ -20,10 +21,13 @@ from omopso_rl.indicators import (
     SHIPPED_WEIGHTS,
     cardinality,
     expected_utility,
+    make_shipped_weights,
     non_dominated,
     utility_indicators,
     utility_weights,
+    weights_csv,
 )
+from omopso_rl.report.legend import better_sentence
 from omopso_rl.runfolder import load_run
 
 try:
@@ -71,6 +75,18 @@ def test_weights_are_fifty_riesz_energy_directions_with_seed_42(m):
     # the shipped sets are pymoo's; its optimisation may differ in the last bits on another CPU
     pymoo = get_reference_directions("energy", m, 50, seed=42)
     np.testing.assert_allclose(weights, pymoo, rtol=0, atol=1e-9)
+
+
+def test_the_shipped_weight_files_are_what_make_eum_weights_writes(tmp_path):
+    # the writer's format is the shipped files' byte for byte; pymoo's numbers to 1e-9
+    for m in SHIPPED_WEIGHTS:
+        shipped = resources.files("omopso_rl").joinpath(f"data/eum_weights_{m}.csv")
+        assert weights_csv(utility_weights(m)) == shipped.read_text(encoding="utf-8")
+    (written,) = make_shipped_weights(tmp_path / "data", objectives=[3])
+    lines = written.read_text(encoding="utf-8").splitlines()
+    assert written.name == "eum_weights_3.csv" and lines[0] == "w1,w2,w3" and len(lines) == 51
+    remade = np.array([[float(x) for x in line.split(",")] for line in lines[1:]])
+    np.testing.assert_allclose(remade, utility_weights(3), rtol=0, atol=1e-9)
 
 
 def test_eum_sums_each_weighted_return_one_objective_at_a_time():
@@ -166,6 +182,8 @@ def test_report_has_table_2_with_the_statistics_of_table_1(study_report):
     table = (report / "table_utility.md").read_text()
     assert "| Environment | Algorithm | EUM | Cardinality |" in table
     assert "CMA-ES-WS" in table and "HV" not in table.split("\n\n")[-1]
+    assert "Better means higher EUM and Cardinality." in table
+    assert "IGD+" not in table and "Better means higher HV" in (report / "table.md").read_text()
     assert "EUM" not in (report / "table.md").read_text()
     csv_rows = _rows(report / "table_utility.csv")
     assert {r["indicator"] for r in csv_rows} == {"eum", "cardinality"}
@@ -181,3 +199,12 @@ def test_report_has_table_2_with_the_statistics_of_table_1(study_report):
         (r["algorithm"], r["trial"], r["generation"]) for r in indicators if r["indicator"] == "eum"
     }
     assert len(generations) == 4 * 2  # every generation of every run, on training returns
+
+
+def test_the_legend_says_which_way_is_better_for_its_own_indicators():
+    assert better_sentence(["hv", "igd_plus", "gd_plus"]) == (
+        "Better means higher HV, lower IGD+ and GD+."
+    )
+    assert better_sentence(["eum", "cardinality"]) == "Better means higher EUM and Cardinality."
+    assert better_sentence(["igd_plus"]) == "Better means lower IGD+."
+    assert better_sentence([]) == ""

@@ -44,6 +44,7 @@ from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from functools import lru_cache
 from importlib import resources
+from pathlib import Path
 
 import moocore
 import numpy as np
@@ -244,6 +245,31 @@ def utility_weights(
 ) -> np.ndarray:
     """The ``(n_weights, m)`` weight vectors of EUM: Riesz s-energy directions on the simplex."""
     return _utility_weights(int(n_objectives), int(n_weights), int(seed)).copy()
+
+
+def weights_csv(weights: np.ndarray, names: Iterable[str] | None = None) -> str:
+    """A weight set as CSV text: a header (``w1,w2,...`` or ``names``), one vector a row, each
+    value as Python's ``repr`` so that the file reads back to the same bits."""
+    weights = np.asarray(weights, dtype=float)
+    header = list(names) if names is not None else [f"w{j + 1}" for j in range(weights.shape[1])]
+    rows = [",".join(header)] + [",".join(repr(float(v)) for v in row) for row in weights]
+    return "\n".join(rows) + "\n"
+
+
+def make_shipped_weights(
+    folder: str | Path, objectives: Iterable[int] = SHIPPED_WEIGHTS
+) -> list[Path]:
+    """Write ``eum_weights_<m>.csv`` for each ``m`` into ``folder``, computed by pymoo (as the
+    files in ``data/`` were made): ``make eum-weights`` remakes the shipped sets with it."""
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    paths = []
+    for m in objectives:
+        weights = get_reference_directions("energy", m, EUM_WEIGHTS, seed=EUM_SEED)
+        path = folder / f"eum_weights_{m}.csv"
+        path.write_text(weights_csv(weights), encoding="utf-8")
+        paths.append(path)
+    return paths
 
 
 def expected_utility(points: np.ndarray, weights: np.ndarray | None = None) -> float:

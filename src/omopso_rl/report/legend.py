@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import html
 
+from ..indicators import HIGHER_IS_BETTER
 from ..plots import INDICATOR_LABELS, display_name
 from ..winner_tests import power_notes
 from .format import fixed, indicator_decimals, p_value
@@ -49,10 +50,10 @@ def test_name(summary: dict) -> str:
 
 
 def legend_sentences(summary: dict) -> list[str]:
-    """The legend of Table 1, one sentence per mark."""
+    """The legend of Table 1 (or Table 2), one sentence per mark."""
     reference = display_name(summary["reference_algorithm"])
     alpha = summary["alpha"]
-    return [
+    sentences = [
         "Mean ± standard deviation over trials of each run's final set.",
         "Bold: best mean of the environment; italic: second best.",
         f"Arrows compare the row's algorithm with the reference, {reference} {REFERENCE_TAG}: "
@@ -61,8 +62,24 @@ def legend_sentences(summary: dict) -> list[str]:
         "reference's row or where a side has fewer than two trials.",
         f"{WINNER_MARK}: the best mean is significantly better than every other algorithm "
         f"(rank-sum tests of the best against each other one, Holm-corrected, α = {alpha:g}).",
-        "Better means higher HV, lower IGD+ and GD+.",
+        better_sentence(summary["indicators"]),
     ]
+    return [s for s in sentences if s]
+
+
+def _joined(labels: list[str]) -> str:
+    """``["HV"]`` as "HV", ``["IGD+", "GD+"]`` as "IGD+ and GD+", three as "A, B and C"."""
+    return labels[0] if len(labels) == 1 else ", ".join(labels[:-1]) + " and " + labels[-1]
+
+
+def better_sentence(indicators: list[str]) -> str:
+    """Which way is better for the table's own indicators: "Better means higher HV, lower
+    IGD+ and GD+." under Table 1, "Better means higher EUM and Cardinality." under Table 2."""
+    higher = [INDICATOR_LABELS.get(i, i) for i in indicators if HIGHER_IS_BETTER.get(i, True)]
+    lower = [INDICATOR_LABELS.get(i, i) for i in indicators if not HIGHER_IS_BETTER.get(i, True)]
+    parts = [f"higher {_joined(higher)}"] if higher else []
+    parts += [f"lower {_joined(lower)}"] if lower else []
+    return f"Better means {', '.join(parts)}." if parts else ""
 
 
 def _printed(cell: dict, cells: dict) -> tuple[str, str]:
