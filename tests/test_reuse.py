@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import textwrap
+from importlib.metadata import version
 from pathlib import Path
 
 import pytest
@@ -102,6 +103,24 @@ def test_a_damaged_run_is_not_copied(first, tmp_path):
     result = run(tmp_path, FIRST.replace('"first"', '"again"'), "again", reuse=[source])
     assert result.ok and len(result.completed) == 2 and len(result.reused) == 1
     assert damaged not in result.reused
+
+
+@pytest.mark.parametrize("installed", [True, False])
+def test_a_run_that_records_more_packages_is_copied_at_their_installed_versions(
+    first, tmp_path, installed
+):
+    # PGMORL's runs record torch and morl-baselines beside the study's packages; a run is
+    # copied when each package it records is at the installed version (scipy stands in here)
+    source = tmp_path / "source"
+    run(tmp_path, FIRST, "source")
+    job = next(job for job in study(tmp_path, FIRST, "source").jobs() if job.algorithm == "nsga2")
+    path = job.folder(source) / "config.json"
+    config = json.loads(path.read_text())
+    config["versions"]["scipy"] = version("scipy") if installed else "0.0.1"
+    path.write_text(json.dumps(config, indent=2))
+    result = run(tmp_path, FIRST.replace('"first"', '"again"'), "again", reuse=[source])
+    assert result.ok and len(result.completed) == 2
+    assert (job in result.reused) is installed and len(result.reused) == 1 + installed
 
 
 def test_a_folder_that_is_no_study_is_one_line(tmp_path, capsys):

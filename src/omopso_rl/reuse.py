@@ -16,7 +16,7 @@ from typing import Protocol, TypeVar
 from .errors import UserError
 from .runconfig import RunConfig
 from .runfolder import RunRecord, copy_run, load_run
-from .runner import RunSpec, package_versions
+from .runner import RunSpec, installed_versions, package_versions
 
 
 class Job(Protocol):
@@ -39,7 +39,13 @@ def reusable(job: Job, spec: RunSpec, source: Path) -> RunRecord | None:
         same = RunConfig.of(record.config).defines(spec)
     except (UserError, ValueError, OSError):
         return None
-    if not same or record.config.get("versions") != package_versions():
+    recorded = record.config.get("versions")
+    if not same or not isinstance(recorded, dict):
+        return None
+    # the study's packages, and those the run's algorithm recorded besides (PGMORL: torch and
+    # morl-baselines), each at the version installed now
+    extra = [name for name in recorded if name not in package_versions()]
+    if recorded != {**package_versions(), **installed_versions(extra)}:
         return None
     return record
 

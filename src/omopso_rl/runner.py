@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import platform
 import time
+from collections.abc import Iterable
 from dataclasses import dataclass
 from functools import partial
 from importlib.metadata import PackageNotFoundError, version
@@ -97,8 +98,14 @@ def run_warnings(counts: dict[str, int]) -> list[str]:
 
 def package_versions() -> dict[str, str]:
     """Versions of the packages that decide a run's results."""
-    versions = {"python": platform.python_version()}
-    for name in ("omopso-rl", "mujoco", "gymnasium", "mo-gymnasium", "pymoo", "numpy"):
+    names = ("omopso-rl", "mujoco", "gymnasium", "mo-gymnasium", "pymoo", "numpy")
+    return {"python": platform.python_version(), **installed_versions(names)}
+
+
+def installed_versions(names: Iterable[str]) -> dict[str, str]:
+    """The installed version of each package of ``names`` ("unknown" where it is not)."""
+    versions = {}
+    for name in names:
         try:
             versions[name] = version(name)
         except PackageNotFoundError:
