@@ -247,11 +247,11 @@ def utility_weights(
     return _utility_weights(int(n_objectives), int(n_weights), int(seed)).copy()
 
 
-def weights_csv(weights: np.ndarray, names: Iterable[str] | None = None) -> str:
-    """A weight set as CSV text: a header (``w1,w2,...`` or ``names``), one vector a row, each
-    value as Python's ``repr`` so that the file reads back to the same bits."""
+def weights_csv(weights: np.ndarray) -> str:
+    """A weight set as CSV text: a header ``w1,w2,...``, one vector a row, each value as
+    Python's ``repr`` so that the file reads back to the same bits."""
     weights = np.asarray(weights, dtype=float)
-    header = list(names) if names is not None else [f"w{j + 1}" for j in range(weights.shape[1])]
+    header = [f"w{j + 1}" for j in range(weights.shape[1])]
     rows = [",".join(header)] + [",".join(repr(float(v)) for v in row) for row in weights]
     return "\n".join(rows) + "\n"
 

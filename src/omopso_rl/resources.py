@@ -1,4 +1,5 @@
-"""What a setting needs of the machine: memory estimates, usable cores, worker caps.
+"""What a setting needs of the machine: memory estimates, usable cores, worker caps, and the
+installed versions of the packages a run records.
 
 The estimate of a run (:func:`run_memory`) counts what grows with the settings: the search
 state (the swarm or population, offspring, personal bests, leaders and archive, as weight
@@ -12,7 +13,9 @@ before any work, not a budget: a setting that passes may still need somewhat mor
 from __future__ import annotations
 
 import os
+from collections.abc import Iterable
 from dataclasses import dataclass
+from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 
 from .envs import describe
@@ -179,3 +182,14 @@ def cap_workers(workers: int | None, what: str) -> tuple[int, str | None]:
         f"{what} {workers} capped to {cores}, the usable cores of this machine "
         "(more would not help; results do not depend on it)"
     )
+
+
+def installed_versions(names: Iterable[str]) -> dict[str, str]:
+    """The installed version of each package of ``names`` ("unknown" where it is not)."""
+    versions = {}
+    for name in names:
+        try:
+            versions[name] = version(name)
+        except PackageNotFoundError:
+            versions[name] = "unknown"
+    return versions

@@ -14,9 +14,10 @@ from pathlib import Path
 from typing import Protocol, TypeVar
 
 from .errors import UserError
+from .resources import installed_versions
 from .runconfig import RunConfig
 from .runfolder import RunRecord, copy_run, load_run
-from .runner import RunSpec, installed_versions, package_versions
+from .runner import RunSpec, package_versions
 
 
 class Job(Protocol):
@@ -44,8 +45,9 @@ def reusable(job: Job, spec: RunSpec, source: Path) -> RunRecord | None:
         return None
     # the study's packages, and those the run's algorithm recorded besides (PGMORL: torch and
     # morl-baselines), each at the version installed now
-    extra = [name for name in recorded if name not in package_versions()]
-    if recorded != {**package_versions(), **installed_versions(extra)}:
+    expected = package_versions()
+    extra = [name for name in recorded if name not in expected]
+    if recorded != {**expected, **installed_versions(extra)}:
         return None
     return record
 

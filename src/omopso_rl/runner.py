@@ -23,10 +23,8 @@ from __future__ import annotations
 
 import platform
 import time
-from collections.abc import Iterable
 from dataclasses import dataclass
 from functools import partial
-from importlib.metadata import PackageNotFoundError, version
 
 import numpy as np
 from pymoo.core.problem import Problem
@@ -41,7 +39,7 @@ from .heldout import evaluate_held_out
 from .pairing import avoided_calls, evaluation_basis, initial_population, pairing_entry, start_from
 from .policies import PolicySpec
 from .problem import make_problem
-from .resources import check_memory
+from .resources import check_memory, installed_versions
 from .runconfig import new_config
 from .runfolder import HISTORY_COLUMNS, RunRecord, place_held_out
 from .seeding import derive_seed, evaluation_seed
@@ -100,17 +98,6 @@ def package_versions() -> dict[str, str]:
     """Versions of the packages that decide a run's results."""
     names = ("omopso-rl", "mujoco", "gymnasium", "mo-gymnasium", "pymoo", "numpy")
     return {"python": platform.python_version(), **installed_versions(names)}
-
-
-def installed_versions(names: Iterable[str]) -> dict[str, str]:
-    """The installed version of each package of ``names`` ("unknown" where it is not)."""
-    versions = {}
-    for name in names:
-        try:
-            versions[name] = version(name)
-        except PackageNotFoundError:
-            versions[name] = "unknown"
-    return versions
 
 
 def front_of(F: np.ndarray, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -21,7 +21,6 @@ import importlib.util
 import os
 import time
 from dataclasses import asdict, dataclass, replace
-from importlib.metadata import PackageNotFoundError, version
 
 import gymnasium as gym
 import numpy as np
@@ -32,6 +31,7 @@ from ..archive import non_dominated
 from ..errors import UserError
 from ..evaluation import EvaluationSettings, evaluate
 from ..policies import PolicySpec
+from ..resources import installed_versions
 from ..seeding import call_seed, derive_seed
 from .adapter import Progress, RunContext, SearchResult
 from .pgmorl_budget import (
@@ -366,15 +366,5 @@ def train(spec, context: RunContext) -> SearchResult:
                 "net_arch": net_arch,
             }
         },
-        versions=_versions(),
+        versions=installed_versions(("torch", "morl-baselines")),
     )
-
-
-def _versions() -> dict[str, str]:
-    found = {}
-    for name in ("torch", "morl-baselines"):
-        try:
-            found[name] = version(name)
-        except PackageNotFoundError:
-            found[name] = "unknown"
-    return found
