@@ -12,6 +12,8 @@ from omopso_rl.report.budget import (
     environment_budgets,
     fractions_markdown,
     generation_at,
+    round_points,
+    rounds_markdown,
     run_costs,
 )
 from omopso_rl.report.loading import RunResult
@@ -71,6 +73,28 @@ def test_each_fraction_takes_the_last_generation_within_it():
     assert "igd+_mean" not in rows[0]  # only the indicators the table is about
     text = fractions_markdown(rows)
     assert "HV at 25%" in text and "400 steps" in text and "| e | B | – |" in text
+
+
+def test_every_algorithm_is_read_at_the_steps_of_pgmorls_rounds():
+    # PGMORL measures at 150 and 400 steps in both trials; A at every 100.
+    runs = [*RUNS[:2], run("pgmorl", 0, [150, 400]), run("pgmorl", 1, [150, 400])]
+    rows = [r for r in ROWS if r[1] == "A"] + [
+        ("e", "pgmorl", t, g, "hv", v)
+        for t, values in (("0", [0.2, 0.7]), ("1", [0.4, 0.5]))
+        for g, v in enumerate(values)
+    ]
+    table = round_points(rows, runs)
+    assert [r["steps"] for r in table] == [150.0, 150.0, 400.0, 400.0]  # round by round
+    assert {r["algorithm"] for r in table[:2]} == {"A", "pgmorl"}
+    at = {(r["steps"], r["algorithm"]): r for r in table}
+    assert at[(150.0, "A")]["hv_mean"] == pytest.approx(0.2)  # A's generation 0 (100 steps)
+    assert at[(150.0, "pgmorl")]["hv_mean"] == pytest.approx(0.3)
+    assert at[(400.0, "A")]["hv_mean"] == pytest.approx(0.5)
+    assert at[(400.0, "pgmorl")]["hv_std"] == pytest.approx(np.std([0.7, 0.5], ddof=1))
+    assert at[(150.0, "A")]["fraction"] == pytest.approx(150 / 400)
+    text = rounds_markdown(table)
+    assert "HV at 150 steps (38%)" in text and "| pgmorl | 0.3000 ± 0.1414 | 0.6000" in text
+    assert round_points(ROWS, RUNS) == []  # no PGMORL, no table
 
 
 def test_costs_are_mean_wall_time_and_pooled_steps_per_second():

@@ -19,7 +19,9 @@
   fraction of the reference algorithm's steps;
 - ``budget_fractions.csv``, ``budget_fractions.md``: HV (and EUM) of each algorithm at 10 %,
   25 %, 50 % and 100 % of the environment's step budget; ``run_costs.csv``, ``run_costs.md``:
-  wall time per run and steps per second (:mod:`omopso_rl.report.budget`);
+  wall time per run and steps per second; ``pgmorl_rounds.csv``, ``pgmorl_rounds.md`` (a study
+  with PGMORL): every algorithm's HV and EUM at the steps of PGMORL's evaluation rounds
+  (:mod:`omopso_rl.report.budget`);
 - ``figures/``: fronts per environment (Fig. 1), indicator evolution (Fig. 2), CD diagrams
   (Fig. 3), each as PNG and SVG;
 - ``summary.json``: every number above; ``index.html``: one page showing it all, with an

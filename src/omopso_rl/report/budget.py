@@ -8,6 +8,11 @@ run's value is the indicator of its front after its last generation whose cumula
 not exceed that share (training returns, as in ``indicators.csv``). A run that spent more than
 the share on its first generation has no value there.
 
+PGMORL measures its front only at its evaluation rounds (before training, after the warm-up,
+after each generation), so between two rounds the fractions show its last measured front.
+``round_points`` answers the question at the steps where it did measure: each algorithm's
+value at each of PGMORL's rounds, by the same rule.
+
 ``run_costs`` is each algorithm's mean wall time per run and the steps per second it ran at.
 """
 
@@ -25,6 +30,8 @@ from .loading import RunResult
 FRACTIONS = (0.1, 0.25, 0.5, 1.0)
 # Indicators reported at each fraction (those present in the indicator rows).
 FRACTION_INDICATORS = ("hv", "eum")
+# The algorithm whose evaluation rounds ``round_points`` reports the others at.
+ROUND_ALGORITHM = "pgmorl"
 
 
 def _in_order(keys) -> list[tuple[str, str]]:
@@ -73,19 +80,11 @@ def budget_fractions(
     ``rows`` are the per-generation indicator rows ``(env, algorithm, trial, generation,
     indicator, value)`` of ``indicators.csv``.
     """
-    value = {
-        (env, algorithm, trial, int(generation), indicator): float(v)
-        for env, algorithm, trial, generation, indicator, v in rows
-        if indicator in indicators
-    }
-    present = [i for i in indicators if any(key[4] == i for key in value)]
+    value, present = _indicator_values(rows, indicators)
     budgets = environment_budgets(runs)
-    groups: dict[tuple[str, str], list[RunResult]] = {}
-    for run in runs:
-        groups.setdefault((run.env, run.algorithm), []).append(run)
+    groups = _groups(runs)
     table = []
     for env, algorithm in _in_order(groups):
-        members = groups[(env, algorithm)]
         budget = budgets.get(env, np.nan)
         for fraction in fractions:
             row: dict = {
@@ -94,20 +93,85 @@ def budget_fractions(
                 "fraction": float(fraction),
                 "steps": float(fraction * budget) if np.isfinite(budget) else None,
             }
-            for indicator in present:
-                sample = []
-                for run in members:
-                    generation = generation_at(run, fraction * budget)
-                    if generation is None:
-                        continue
-                    v = value.get((env, algorithm, run.trial, generation, indicator), np.nan)
-                    if np.isfinite(v):
-                        sample.append(v)
-                row[f"{indicator}_mean"] = float(np.mean(sample)) if sample else None
-                row[f"{indicator}_std"] = float(np.std(sample, ddof=1)) if len(sample) > 1 else None
-                row[f"{indicator}_n"] = len(sample)
+            row.update(_values_at(groups[(env, algorithm)], fraction * budget, value, present))
             table.append(row)
     return table
+
+
+def round_points(
+    rows: Iterable[tuple],
+    runs: Sequence[RunResult],
+    algorithm: str = ROUND_ALGORITHM,
+    indicators: Sequence[str] = FRACTION_INDICATORS,
+) -> list[dict]:
+    """Each algorithm's indicators at the steps of ``algorithm``'s evaluation rounds.
+
+    Per environment where ``algorithm`` ran, its rounds are the distinct cumulative steps of
+    its runs' generations (PGMORL's schedule puts them at the same steps in every trial); at
+    each, every algorithm's value is taken as in :func:`budget_fractions`. Empty without it.
+    """
+    value, present = _indicator_values(rows, indicators)
+    budgets = environment_budgets(runs)
+    groups = _groups(runs)
+    table = []
+    for env in order_environments({e for e, a in groups if a == algorithm}):
+        spent = np.concatenate(
+            [
+                np.asarray(r.steps, dtype=float)
+                for r in groups[(env, algorithm)]
+                if r.steps is not None
+            ]
+            or [np.zeros(0)]
+        )
+        budget = budgets.get(env, np.nan)
+        for steps in np.unique(spent[np.isfinite(spent)]):
+            for key in _in_order(k for k in groups if k[0] == env):
+                row: dict = {
+                    "env": env,
+                    "steps": float(steps),
+                    "fraction": float(steps / budget) if np.isfinite(budget) else None,
+                    "algorithm": key[1],
+                }
+                row.update(_values_at(groups[key], steps, value, present))
+                table.append(row)
+    return table
+
+
+def _indicator_values(rows: Iterable[tuple], indicators: Sequence[str]) -> tuple[dict, list[str]]:
+    """The indicator rows keyed by (env, algorithm, trial, generation, indicator), and which
+    of ``indicators`` they hold."""
+    value = {
+        (env, algorithm, trial, int(generation), indicator): float(v)
+        for env, algorithm, trial, generation, indicator, v in rows
+        if indicator in indicators
+    }
+    return value, [i for i in indicators if any(key[4] == i for key in value)]
+
+
+def _groups(runs: Iterable[RunResult]) -> dict[tuple[str, str], list[RunResult]]:
+    groups: dict[tuple[str, str], list[RunResult]] = {}
+    for run in runs:
+        groups.setdefault((run.env, run.algorithm), []).append(run)
+    return groups
+
+
+def _values_at(members: list[RunResult], steps: float, value: dict, present: list[str]) -> dict:
+    """Mean, std and count over ``members`` of each indicator at their last generation within
+    ``steps``."""
+    out: dict = {}
+    for indicator in present:
+        sample = []
+        for run in members:
+            generation = generation_at(run, steps)
+            if generation is None:
+                continue
+            v = value.get((run.env, run.algorithm, run.trial, generation, indicator), np.nan)
+            if np.isfinite(v):
+                sample.append(v)
+        out[f"{indicator}_mean"] = float(np.mean(sample)) if sample else None
+        out[f"{indicator}_std"] = float(np.std(sample, ddof=1)) if len(sample) > 1 else None
+        out[f"{indicator}_n"] = len(sample)
+    return out
 
 
 def run_costs(runs: Iterable[RunResult]) -> list[dict]:
@@ -174,6 +238,40 @@ def fractions_markdown(rows: list[dict], display=str) -> str:
     )
 
 
+def rounds_markdown(rows: list[dict], display=str) -> str:
+    """One table per environment: each algorithm's values at each of PGMORL's rounds."""
+    indicators = [i for i in FRACTION_INDICATORS if rows and f"{i}_mean" in rows[0]]
+    parts = [
+        f"Mean ± std over trials of each indicator (training returns) at the steps where "
+        f"{display(ROUND_ALGORITHM)} measured its front (its evaluation rounds), each algorithm "
+        "at its last generation within them; – where no run had a front by then.\n"
+    ]
+    for env in dict.fromkeys(r["env"] for r in rows):
+        mine = [r for r in rows if r["env"] == env]
+        points = list(dict.fromkeys((r["steps"], r["fraction"]) for r in mine))
+        head = ["algorithm"] + [
+            f"{i.upper()} at {steps:,.0f} steps"
+            + ("" if fraction is None else f" ({fraction:.0%})")
+            for i in indicators
+            for steps, fraction in points
+        ]
+        lines = [f"### {env}", "", "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+        keyed = {(r["algorithm"], r["steps"]): r for r in mine}
+        for algorithm in dict.fromkeys(r["algorithm"] for r in mine):
+            cells = [display(algorithm)]
+            for indicator in indicators:
+                for steps, _ in points:
+                    r = keyed[(algorithm, steps)]
+                    mean, std = r[f"{indicator}_mean"], r[f"{indicator}_std"]
+                    cells.append(
+                        ("–" if mean is None else _number(mean))
+                        + ("" if std is None else f" ± {_number(std)}")
+                    )
+            lines.append("| " + " | ".join(cells) + " |")
+        parts.append("\n".join(lines) + "\n")
+    return "\n".join(parts)
+
+
 def costs_markdown(rows: list[dict], display=str) -> str:
     """The wall time of each algorithm's runs and the steps per second they ran at."""
     lines = [
@@ -190,12 +288,25 @@ def costs_markdown(rows: list[dict], display=str) -> str:
     return "\n".join(lines) + "\n"
 
 
-def write_budget_tables(out_dir: Path, fractions: list[dict], costs: list[dict], display) -> None:
-    """``budget_fractions.csv/.md`` and ``run_costs.csv/.md`` in ``out_dir``."""
-    for name, rows, markdown in (
+ROUNDS_FILE = f"{ROUND_ALGORITHM}_rounds"
+
+
+def write_budget_tables(
+    out_dir: Path,
+    fractions: list[dict],
+    costs: list[dict],
+    display,
+    rounds: Sequence[dict] = (),
+) -> None:
+    """``budget_fractions.csv/.md`` and ``run_costs.csv/.md`` in ``out_dir``, and
+    ``pgmorl_rounds.csv/.md`` where there are ``rounds``."""
+    tables = [
         ("budget_fractions", fractions, fractions_markdown),
         ("run_costs", costs, costs_markdown),
-    ):
+    ]
+    if rounds:
+        tables.append((ROUNDS_FILE, list(rounds), rounds_markdown))
+    for name, rows, markdown in tables:
         columns = list(rows[0]) if rows else ["env", "algorithm"]
         with open(out_dir / f"{name}.csv", "w", newline="") as handle:
             writer = csv.DictWriter(handle, fieldnames=columns)

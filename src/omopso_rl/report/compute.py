@@ -17,7 +17,7 @@ from ..errors import UserError
 from ..indicators import HV_REFERENCE_POINT, HVBounds, normalisation_bounds, reference_front
 from ..statistics import Observation, summarise
 from . import utility
-from .budget import budget_fractions, run_costs
+from .budget import budget_fractions, round_points, run_costs
 from .figures import BAND, CENTRE, FRONT_SOURCE, best_trial_fronts
 from .format import returns_decimals
 from .loading import RunResult, StudyRuns, Warn, safe_name
@@ -57,6 +57,7 @@ class ReportNumbers:
     efficiency: list[dict]
     fractions: list[dict]
     costs: list[dict]
+    rounds: list[dict]  # the indicators at PGMORL's evaluation rounds ([] without PGMORL)
     best: dict  # env -> algorithm -> (trial, final set) of its best trial
     policies: dict  # env -> algorithm -> the row of front.csv behind each point of ``best``
     details: dict  # the summary's other entries: trials, skipped runs, reference fronts, ...
@@ -175,6 +176,7 @@ def compute(
     step_curves = curves if x_axis == "steps" else evolution_curves(rows, runs, "steps")
     efficiency = sample_efficiency(step_curves.get("hv", {}), reference_algorithm)
     fractions, costs = budget_fractions([*rows, *generation_utility], runs), run_costs(runs)
+    rounds = round_points([*rows, *generation_utility], runs)
     table_2 = utility.utility_summary(utility_rows, reference_algorithm, summary, objective_names)
 
     best = best_trial_fronts(runs, observations, finals)
@@ -209,6 +211,7 @@ def compute(
         "sample_efficiency": efficiency,
         "budget_fractions": fractions,
         "run_costs": costs,
+        **({"pgmorl_rounds": rounds} if rounds else {}),
         "front_figures": FRONT_SOURCE,
     }
     return ReportNumbers(
@@ -230,6 +233,7 @@ def compute(
         efficiency=efficiency,
         fractions=fractions,
         costs=costs,
+        rounds=rounds,
         best=best,
         policies=policies,
         details=details,

@@ -83,7 +83,7 @@ def _write_tables(out_dir: Path, numbers: ReportNumbers) -> None:
         (n.returns,),
     )
     _write_efficiency(out_dir, n.efficiency)
-    write_budget_tables(out_dir, n.fractions, n.costs, display_name)
+    write_budget_tables(out_dir, n.fractions, n.costs, display_name, n.rounds)
     (out_dir / "table.md").write_text(table_markdown(n.summary), encoding="utf-8")
     (out_dir / "ranks.md").write_text(ranks_markdown(n.summary), encoding="utf-8")
     (out_dir / "table.tex").write_text(table_latex(n.summary), encoding="utf-8")

@@ -8,6 +8,7 @@ from pathlib import Path
 
 from ..plots import INDICATOR_LABELS, display_name
 from . import legend
+from .budget import ROUNDS_FILE
 from .figures import BAND, CENTRE, FRONT_SOURCE
 from .interactive import PLAYER_SCRIPT, PLOTLY_JS, caption, clip_note
 from .loading import safe_name
@@ -253,6 +254,7 @@ def write_index(
         "sample_efficiency.csv",
         "budget_fractions.md",
         "run_costs.md",
+        *([f"{ROUNDS_FILE}.md"] if summary.get("pgmorl_rounds") else []),
         "ranks.md",
         PROVENANCE_FILE,
         *([BUDGETS_FILE] if provenance and provenance.get("budgets_file") else []),
