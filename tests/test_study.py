@@ -201,6 +201,37 @@ def test_paired_study_repeats_the_confirmation_study_paired_on_seeds_of_its_own(
     assert not seeds & others
 
 
+@pytest.mark.morl  # a study file naming pgmorl loads only with the extra installed
+@pytest.mark.parametrize(
+    "name, steps, warmup, iterations",
+    [("swimmer", 2_700_000, 40, 10), ("halfcheetah", 5_100_000, 80, 20)],
+)
+def test_pgmorl_paper_studies_give_pgmorl_its_authors_schedule_at_equal_steps(
+    name, steps, warmup, iterations
+):
+    # studies/pgmorl-paper-*.toml (docs/pgmorl.md): PGMORL's authors' warm-up and generation
+    # length, not scaled, and every other algorithm at the steps PGMORL's budget is.
+    from omopso_rl.algorithms import pgmorl_budget
+
+    study = load_study(
+        Path(__file__).resolve().parents[1] / "studies" / f"pgmorl-paper-{name}.toml"
+    )
+    assert {"pgmorl", "omopso", "omopso-plus", "nsga2", "agemoea2"} <= set(study.algorithms)
+    assert study.max_episode_steps == 1000 and study.trials == 5
+    for job in study.jobs():
+        spec = study.spec(job)
+        if job.algorithm == "pgmorl":
+            schedule = pgmorl_budget.schedule_for(spec)
+            assert (schedule.warmup_iterations, schedule.evolutionary_iterations) == (
+                warmup,
+                iterations,
+            )
+            assert pgmorl_budget.budget(spec) == steps
+            assert schedule.total_steps(1000, spec.episodes) <= steps
+        else:
+            assert spec.pop_size * (spec.generations + 1) * spec.episodes * 1000 == steps
+
+
 def test_jobs_and_their_seeds(tmp_path):
     study = load_study(
         write_study(tmp_path), {"environments": ["mo-swimmer-v5", "deep-sea-treasure-v0"]}
