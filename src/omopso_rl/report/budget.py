@@ -32,6 +32,7 @@ FRACTIONS = (0.1, 0.25, 0.5, 1.0)
 FRACTION_INDICATORS = ("hv", "eum")
 # The algorithm whose evaluation rounds ``round_points`` reports the others at.
 ROUND_ALGORITHM = "pgmorl"
+ROUNDS_FILE = f"{ROUND_ALGORITHM}_rounds"  # its table's file stem
 
 
 def _in_order(keys) -> list[tuple[str, str]]:
@@ -286,9 +287,6 @@ def costs_markdown(rows: list[dict], display=str) -> str:
             f"{_number(r['wall_time_s'], 1)} | {steps} | {rate} |"
         )
     return "\n".join(lines) + "\n"
-
-
-ROUNDS_FILE = f"{ROUND_ALGORITHM}_rounds"
 
 
 def write_budget_tables(
