@@ -130,3 +130,37 @@ def test_the_report_writes_both_tables(tmp_path):
     assert (out / "run_costs.md").read_text().count("mo-swimmer-v5") == 2
     page = (out / "index.html").read_text()
     assert "budget_fractions.md" in page and "run_costs.md" in page
+    assert not (out / "pgmorl_rounds.csv").exists() and "pgmorl_rounds" not in page
+
+
+@pytest.mark.slow
+def test_a_study_with_pgmorl_gets_the_table_at_its_rounds(tmp_path, monkeypatch):
+    import test_report
+    from test_report import write_synthetic_run
+
+    monkeypatch.setitem(test_report.RADIUS, "pgmorl", 1.0)
+    monkeypatch.setitem(test_report.HELD_OUT_RADIUS, "pgmorl", 1.0)
+    study = tmp_path / "study"
+    for algorithm in ("omopso", "pgmorl"):
+        for trial in range(2):
+            write_synthetic_run(study, "mo-swimmer-v5", algorithm, trial)
+    out = tmp_path / "report"
+    assert main(["report", str(study), "--out", str(out)]) == 0
+    with open(out / "pgmorl_rounds.csv", newline="") as handle:
+        rows = list(csv.DictReader(handle))
+    # the synthetic runs measure at 1,006, 2,006 and 3,006 steps (tests/test_report.py)
+    assert [(r["steps"], r["algorithm"]) for r in rows[:2]] == [
+        ("1006.0", "omopso"),
+        ("1006.0", "pgmorl"),
+    ]
+    assert sorted({float(r["steps"]) for r in rows}) == [1006.0, 2006.0, 3006.0]
+    fractions = {
+        r["algorithm"]: r
+        for r in csv.DictReader((out / "budget_fractions.csv").read_text().splitlines())
+        if r["fraction"] == "1.0"
+    }
+    last = [r for r in rows if r["steps"] == "3006.0"]
+    for r in last:
+        assert float(r["hv_mean"]) == pytest.approx(float(fractions[r["algorithm"]]["hv_mean"]))
+    assert "HV at 2,006 steps (67%)" in (out / "pgmorl_rounds.md").read_text()
+    assert "pgmorl_rounds.md" in (out / "index.html").read_text()
