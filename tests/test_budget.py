@@ -105,16 +105,22 @@ def test_costs_are_mean_wall_time_and_pooled_steps_per_second():
     assert run_costs([run("C", 0, [1, 2])])[0]["steps_per_s"] is None  # no wall time recorded
 
 
-@pytest.mark.slow
-def test_the_report_writes_both_tables(tmp_path):
+def synthetic_report(tmp_path, algorithms) -> Path:
+    """The report of two synthetic trials of each algorithm on mo-swimmer-v5."""
     from test_report import write_synthetic_run
 
     study = tmp_path / "study"
-    for algorithm in ("omopso", "nsga2"):
+    for algorithm in algorithms:
         for trial in range(2):
             write_synthetic_run(study, "mo-swimmer-v5", algorithm, trial)
     out = tmp_path / "report"
     assert main(["report", str(study), "--out", str(out)]) == 0
+    return out
+
+
+@pytest.mark.slow
+def test_the_report_writes_both_tables(tmp_path):
+    out = synthetic_report(tmp_path, ("omopso", "nsga2"))
     with open(out / "budget_fractions.csv", newline="") as handle:
         rows = list(csv.DictReader(handle))
     assert {r["fraction"] for r in rows} == {"0.1", "0.25", "0.5", "1.0"}
@@ -136,16 +142,10 @@ def test_the_report_writes_both_tables(tmp_path):
 @pytest.mark.slow
 def test_a_study_with_pgmorl_gets_the_table_at_its_rounds(tmp_path, monkeypatch):
     import test_report
-    from test_report import write_synthetic_run
 
     monkeypatch.setitem(test_report.RADIUS, "pgmorl", 1.0)
     monkeypatch.setitem(test_report.HELD_OUT_RADIUS, "pgmorl", 1.0)
-    study = tmp_path / "study"
-    for algorithm in ("omopso", "pgmorl"):
-        for trial in range(2):
-            write_synthetic_run(study, "mo-swimmer-v5", algorithm, trial)
-    out = tmp_path / "report"
-    assert main(["report", str(study), "--out", str(out)]) == 0
+    out = synthetic_report(tmp_path, ("omopso", "pgmorl"))
     with open(out / "pgmorl_rounds.csv", newline="") as handle:
         rows = list(csv.DictReader(handle))
     # the synthetic runs measure at 1,006, 2,006 and 3,006 steps (tests/test_report.py)
