@@ -116,16 +116,15 @@ def round_points(
     groups = _groups(runs)
     table = []
     for env in order_environments({e for e, a in groups if a == algorithm}):
-        spent = np.concatenate(
-            [
-                np.asarray(r.steps, dtype=float)
-                for r in groups[(env, algorithm)]
-                if r.steps is not None
-            ]
-            or [np.zeros(0)]
-        )
+        rounds = {
+            float(s)
+            for run in groups[(env, algorithm)]
+            if run.steps is not None
+            for s in run.steps
+            if np.isfinite(s)
+        }
         budget = budgets.get(env, np.nan)
-        for steps in np.unique(spent[np.isfinite(spent)]):
+        for steps in sorted(rounds):
             for key in _in_order(k for k in groups if k[0] == env):
                 row: dict = {
                     "env": env,

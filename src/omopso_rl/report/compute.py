@@ -175,8 +175,9 @@ def compute(
     curves = evolution_curves(rows, runs, x_axis)
     step_curves = curves if x_axis == "steps" else evolution_curves(rows, runs, "steps")
     efficiency = sample_efficiency(step_curves.get("hv", {}), reference_algorithm)
-    fractions, costs = budget_fractions([*rows, *generation_utility], runs), run_costs(runs)
-    rounds = round_points([*rows, *generation_utility], runs)
+    generation_indicators = [*rows, *generation_utility]
+    fractions, costs = budget_fractions(generation_indicators, runs), run_costs(runs)
+    rounds = round_points(generation_indicators, runs)
     table_2 = utility.utility_summary(utility_rows, reference_algorithm, summary, objective_names)
 
     best = best_trial_fronts(runs, observations, finals)
