@@ -18,6 +18,7 @@ from pymoo.indicators.gd_plus import GDPlus
 from pymoo.indicators.hv import HV
 from pymoo.indicators.igd_plus import IGDPlus
 
+from omopso_rl import plots
 from omopso_rl.cli import main
 from omopso_rl.errors import UserError
 from omopso_rl.indicators import normalise
@@ -419,6 +420,18 @@ def test_evolution_band_is_the_interquartile_range_inside_the_indicators_range(r
         ]
         assert curve["median"][-1] == pytest.approx(np.median(final))
         assert 0 <= curve["q1"][-1] <= curve["median"][-1] <= curve["q3"][-1] <= 1
+
+
+def test_evolution_marks_each_point_of_a_curve_of_few_measurements(tmp_path, monkeypatch):
+    # PGMORL measures its front in three rounds: a bare line between them would read as data.
+    figures = []
+    monkeypatch.setattr(plots, "save_figure", lambda fig, path: figures.append(fig) or [])
+    sparse, dense = np.arange(plots.SPARSE_CURVE), np.arange(plots.SPARSE_CURVE + 1)
+    curves = {"hv": {"pgmorl": (sparse,) * 4, "omopso": (dense,) * 4}}
+    plots.plot_indicator_evolution(curves, tmp_path / "evolution", xlabel="steps")
+    lines = {line.get_label(): line for line in figures[0].axes[0].get_lines()}
+    assert lines["PGMORL"].get_marker() == "o"
+    assert lines["OMOPSO-RL"].get_marker() in (None, "None", "")
 
 
 # --- held-out returns (the default) and the HV normalised to the bounds of every final set ----

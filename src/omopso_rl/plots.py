@@ -227,6 +227,10 @@ def plot_fronts_overlay(
     return save_figure(fig, path)
 
 
+SPARSE_CURVE = 5
+"""An evolution curve of at most this many points is drawn with a marker at each."""
+
+
 def plot_indicator_evolution(
     curves: Mapping[str, Mapping[str, tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]]],
     path: str | Path,
@@ -237,7 +241,7 @@ def plot_indicator_evolution(
 
     ``curves`` maps an indicator name to {algorithm id: (x, centre, low, high)} of equal
     lengths; the band is drawn from ``low`` to ``high`` (the report passes the median and the
-    interquartile range across trials).
+    interquartile range across trials). A curve of at most ``SPARSE_CURVE`` points marks each.
     """
     algorithms = list(dict.fromkeys(a for per in curves.values() for a in per))
     styles = _algorithm_style(algorithms)
@@ -247,7 +251,10 @@ def plot_indicator_evolution(
         for algorithm, (x, centre, low, high) in per_algorithm.items():
             x, centre, low, high = (np.asarray(v, dtype=float) for v in (x, centre, low, high))
             color = styles[algorithm]["color"]
-            ax.plot(x, centre, color=color, label=display_name(algorithm), lw=1.6)
+            # A curve of a few measurements (PGMORL's rounds) marks them: the line between
+            # them is drawn, not measured.
+            marker = "o" if len(x) <= SPARSE_CURVE else None
+            ax.plot(x, centre, color=color, label=display_name(algorithm), lw=1.6, marker=marker)
             ax.fill_between(x, low, high, color=color, alpha=0.12, lw=0)
         ax.set_xlabel(xlabel)
         if xlabel == "generation":
