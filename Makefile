@@ -52,7 +52,7 @@ lint: $(STAMP)
 ## Remake the EUM weight sets that ship with the package (src/omopso_rl/data/eum_weights_<m>.csv,
 ## 2 to 8 objectives) with pymoo; `git diff` then shows whether this CPU gives other bits.
 eum-weights: $(STAMP)
-	$(BIN)/python -c "from omopso_rl.indicators import make_shipped_weights as m; m('src/omopso_rl/data')"
+	$(BIN)/python -c "from omopso_rl.analysis.indicators import make_shipped_weights as m; m('src/omopso_rl/data')"
 
 clean:
 	rm -rf $(VENV) results

@@ -17,7 +17,7 @@ import os
 import time
 
 from omopso_rl.algorithms.registry import make_algorithm
-from omopso_rl.problem import make_problem
+from omopso_rl.evaluation.problem import make_problem
 
 LIMIT = 0.05
 

@@ -28,9 +28,9 @@ import time
 
 import numpy as np
 
-from omopso_rl.envs import PAPER_ENVIRONMENTS, describe
+from omopso_rl.core.envs import PAPER_ENVIRONMENTS, describe
+from omopso_rl.core.policies import PolicySpec
 from omopso_rl.evaluation import EvaluationSettings, evaluate
-from omopso_rl.policies import PolicySpec
 
 # Extra repeats for quick environments: until the reference loop ran this long in all.
 MIN_SECONDS, MAX_REPEATS = 5.0, 12

@@ -39,8 +39,13 @@ from pathlib import Path
 import numpy as np
 from scipy.stats import mannwhitneyu, rankdata
 
-from omopso_rl.algorithms.omopso import PLUS_ADDITIONS, PLUS_KEPT, OMOPSOParameters
-from omopso_rl.indicators import bounded_hypervolume, diverged_rows, hv_bounds, non_dominated
+from omopso_rl.algorithms.omopso.algorithm import PLUS_ADDITIONS, PLUS_KEPT, OMOPSOParameters
+from omopso_rl.analysis.indicators import (
+    bounded_hypervolume,
+    diverged_rows,
+    hv_bounds,
+    non_dominated,
+)
 
 BUDGET = {"pop_size": 20, "generations": 20, "episodes": 3, "max_episode_steps": 200}
 HELD_OUT_EPISODES = 10
@@ -101,7 +106,7 @@ def one_run(job: tuple[str, str, dict, int, str, int]) -> str:
     path = run_path(out, env_id, label, options, seed, generations)
     if path.exists():
         return str(path)
-    from omopso_rl.runner import RunSpec, run
+    from omopso_rl.run.runner import RunSpec, run
 
     spec = RunSpec(
         env_id=env_id,

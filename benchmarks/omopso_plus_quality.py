@@ -27,7 +27,12 @@ from pymoo.optimize import minimize
 from pymoo.problems import get_problem
 from pymoo.util.ref_dirs import get_reference_directions
 
-from omopso_rl.algorithms.omopso import OMOPSO, PLUS_ADDITIONS, PLUS_KEPT, OMOPSOParameters
+from omopso_rl.algorithms.omopso.algorithm import (
+    OMOPSO,
+    PLUS_ADDITIONS,
+    PLUS_KEPT,
+    OMOPSOParameters,
+)
 
 POP_SIZE = 100
 GENERATIONS = 250

@@ -27,7 +27,7 @@ import numpy as np
 from pymoo.optimize import minimize
 from pymoo.problems import get_problem
 
-from omopso_rl.algorithms.omopso import OMOPSO
+from omopso_rl.algorithms.omopso.algorithm import OMOPSO
 
 SWARM = 100
 GENERATIONS = 250

@@ -32,11 +32,11 @@ from pathlib import Path
 
 import numpy as np
 
-from omopso_rl.errors import UserError
-from omopso_rl.indicators import compute_indicators, reference_front
+from omopso_rl.analysis.indicators import compute_indicators, reference_front
+from omopso_rl.analysis.summary import ALPHA, order_environments, rank_sum, signed_rank
+from omopso_rl.core.errors import UserError
+from omopso_rl.report.indicator_values import environment_bounds, final_episodes, final_set
 from omopso_rl.report.loading import is_paired, load_results, trial_key
-from omopso_rl.report.numbers import environment_bounds, final_episodes, final_set
-from omopso_rl.statistics import ALPHA, order_environments, rank_sum, signed_rank
 
 
 def final_hv(folders: dict[str, Path], returns: str) -> dict[tuple[str, str, str, str], float]:

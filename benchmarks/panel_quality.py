@@ -31,7 +31,7 @@ from pymoo.core.problem import Problem
 from pymoo.problems import get_problem
 
 from omopso_rl.algorithms.registry import display_name, make_algorithm
-from omopso_rl.errors import UserError
+from omopso_rl.core.errors import UserError
 
 # The known-front settings of docs/algorithm.md, shared with omopso_plus_quality.py (25,000
 # evaluations: 100 x 250), on its ZDT and DTLZ problems.

@@ -4,7 +4,7 @@ For each environment, one random policy (weights uniform in [-1, 1], a 4-4-4 net
 one seeded episode of ``--steps`` steps, a frame after the reset and after every step, at
 ``--size`` (320x240 by default):
 
-(a) through ``omopso_rl.render`` (``mujoco.Renderer`` with the environment's camera);
+(a) through ``omopso_rl.run.render`` (``mujoco.Renderer`` with the environment's camera);
 (b) through the environment's own ``env.render()`` (Gymnasium's ``MujocoRenderer``), the
     baseline, in the same run;
 (c) with no frames at all, to show what the episode itself costs.
@@ -23,11 +23,11 @@ import time
 
 import numpy as np
 
-from omopso_rl.envs import describe, make_env
+from omopso_rl.core.envs import describe, make_env
+from omopso_rl.core.policies import PolicySpec
+from omopso_rl.core.seeding import action_generator, episode_reset_seed
 from omopso_rl.evaluation.gym_engine import run_episode
-from omopso_rl.policies import PolicySpec
-from omopso_rl.render import env_camera, open_renderer, parse_size, use_headless_gl
-from omopso_rl.seeding import action_generator, episode_reset_seed
+from omopso_rl.run.render import env_camera, open_renderer, parse_size, use_headless_gl
 
 ENVIRONMENTS = ("mo-swimmer-v5", "mo-halfcheetah-v5", "mo-hopper-v5", "mo-walker2d-v5")
 

@@ -24,8 +24,8 @@ import argparse
 import os
 import time
 
-from omopso_rl.envs import episode_limit
-from omopso_rl.runner import RunSpec, run
+from omopso_rl.core.envs import episode_limit
+from omopso_rl.run.runner import RunSpec, run
 from omopso_rl.study import load_study
 
 

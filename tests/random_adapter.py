@@ -11,12 +11,12 @@ from __future__ import annotations
 import numpy as np
 
 from omopso_rl.algorithms.adapter import RunContext, SearchResult
-from omopso_rl.archive import non_dominated
-from omopso_rl.envs import describe, objective_names
-from omopso_rl.errors import UserError
+from omopso_rl.core.dominance import non_dominated
+from omopso_rl.core.envs import describe, objective_names
+from omopso_rl.core.errors import UserError
+from omopso_rl.core.seeding import call_seed, derive_seed
 from omopso_rl.evaluation import evaluate
-from omopso_rl.runfolder import HISTORY_COLUMNS
-from omopso_rl.seeding import call_seed, derive_seed
+from omopso_rl.run.folder import HISTORY_COLUMNS
 
 
 def check(spec) -> None:

@@ -6,7 +6,7 @@ a way to count the jobs a study or an analysis hands out.
 
 from __future__ import annotations
 
-from omopso_rl.executors import call_job
+from omopso_rl.jobs.executors import call_job
 
 
 class SerialExecutor:

@@ -3,19 +3,21 @@
 import numpy as np
 import pytest
 
-from omopso_rl.archive import (
+from omopso_rl.algorithms.omopso.archive_updates import (
     auto_epsilon,
     box_epsilon_dominates,
-    crowding_distance,
-    dominates,
     epsilon_boxes,
     epsilon_dominates,
-    non_dominated,
     resolve_epsilon,
-    sanitize_objectives,
-    truncate_by_crowding,
     update_epsilon_archive,
     update_leaders,
+)
+from omopso_rl.core.dominance import (
+    crowding_distance,
+    dominates,
+    non_dominated,
+    sanitize_objectives,
+    truncate_by_crowding,
 )
 
 

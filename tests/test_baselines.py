@@ -10,9 +10,9 @@ import pytest
 
 from omopso_rl.algorithms.baselines import das_dennis_partitions, reference_directions
 from omopso_rl.algorithms.registry import ALGORITHMS, make_algorithm, population_algorithms
-from omopso_rl.errors import UserError
-from omopso_rl.problem import make_problem
-from omopso_rl.runner import RunSpec, run
+from omopso_rl.core.errors import UserError
+from omopso_rl.evaluation.problem import make_problem
+from omopso_rl.run.runner import RunSpec, run
 
 
 def _available(name: str) -> bool:

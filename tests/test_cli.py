@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from omopso_rl.cli import build_parser
-from omopso_rl.runfolder import load_run
+from omopso_rl.run.folder import load_run
 
 
 def omopso_rl(*args, check=True):

@@ -7,11 +7,11 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-from omopso_rl.envs import PAPER_ENVIRONMENTS, describe, episode_limit
-from omopso_rl.errors import UserError
+from omopso_rl.core.envs import PAPER_ENVIRONMENTS, describe, episode_limit
+from omopso_rl.core.errors import UserError
+from omopso_rl.core.policies import PolicySpec
 from omopso_rl.evaluation import DIVERGED_RETURN, EvaluationSettings, evaluate
 from omopso_rl.evaluation.fast_engine import PopulationPolicy
-from omopso_rl.policies import PolicySpec
 
 # Step caps that keep each case short (None: the environment's own time limit).
 CAPS = {

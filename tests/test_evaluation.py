@@ -3,12 +3,12 @@
 import numpy as np
 import pytest
 
-from omopso_rl.envs import describe
-from omopso_rl.errors import UserError
+from omopso_rl.core.envs import describe
+from omopso_rl.core.errors import UserError
+from omopso_rl.core.policies import PolicySpec
+from omopso_rl.core.seeding import action_generator
 from omopso_rl.evaluation import DEFAULT_ENGINE, DIVERGED_RETURN, ENGINES, evaluate_policies
-from omopso_rl.policies import PolicySpec
-from omopso_rl.problem import make_problem
-from omopso_rl.seeding import action_generator
+from omopso_rl.evaluation.problem import make_problem
 
 ENGINE_NAMES = sorted(ENGINES)
 

@@ -23,12 +23,12 @@ import pytest
 from cli_checks import cli, one_line
 from serial_executor import SerialExecutor
 
-from omopso_rl import jobs
 from omopso_rl.cli import main
-from omopso_rl.errors import UserError
-from omopso_rl.executors import JobFailure, RayExecutor, check_reachable
-from omopso_rl.runfolder import load_run
-from omopso_rl.runner import RunSpec
+from omopso_rl.core.errors import UserError
+from omopso_rl.jobs import service as jobs
+from omopso_rl.jobs.executors import JobFailure, RayExecutor, check_reachable
+from omopso_rl.run.folder import load_run
+from omopso_rl.run.runner import RunSpec
 from omopso_rl.sensitivity import load
 from omopso_rl.study import STUDY_FILE, load_study, run_study
 
@@ -284,7 +284,7 @@ def test_an_empty_item_of_a_comma_list_is_refused(tmp_path, capsys, args):
 
 
 def test_an_empty_policy_index_is_refused():
-    from omopso_rl.render import select_policies
+    from omopso_rl.run.render import select_policies
 
     front = np.zeros((4, 2))
     assert select_policies(front, "0, 3") == [0, 3] and select_policies(front, "1 2") == [1, 2]

@@ -19,8 +19,8 @@ from pathlib import Path
 import pytest
 
 from omopso_rl.cli import build_parser, main
-from omopso_rl.envs import missing_packages
-from omopso_rl.errors import UserError
+from omopso_rl.core.envs import missing_packages
+from omopso_rl.core.errors import UserError
 from omopso_rl.study import load_study
 
 # Bad values per option type (the ``type`` of the argparse action, by name).
@@ -134,9 +134,9 @@ def subcommands() -> dict[str, argparse.ArgumentParser]:
 
 @pytest.fixture(scope="module")
 def paths(tmp_path_factory):
-    from omopso_rl.runfolder import write_run
-    from omopso_rl.runner import RunSpec
-    from omopso_rl.runner import run as run_spec
+    from omopso_rl.run.folder import write_run
+    from omopso_rl.run.runner import RunSpec
+    from omopso_rl.run.runner import run as run_spec
 
     root = tmp_path_factory.mktemp("fuzz")
     (root / "file").write_text("x = \n")
@@ -583,7 +583,7 @@ def _command(argv: list[str], capsys) -> tuple[object, str]:
 def test_damaged_run_folders_load_or_fail_in_one_line(paths, tmp_path, capsys):
     """``evaluate`` and ``held-out`` on a damaged copy of a real run folder: the run is read, or
     one error line naming the folder, never a traceback."""
-    from omopso_rl.runfolder import load_run
+    from omopso_rl.run.folder import load_run
 
     rng = random.Random(7)
     valid = errors = 0

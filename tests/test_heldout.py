@@ -9,10 +9,12 @@ import numpy as np
 import pytest
 import stub_env
 
-from omopso_rl import heldout
 from omopso_rl.cli import main
-from omopso_rl.errors import UserError
-from omopso_rl.heldout import (
+from omopso_rl.core.errors import UserError
+from omopso_rl.core.seeding import call_seed, derive_seed, episode_reset_seed, evaluation_seed
+from omopso_rl.run import held_out as heldout
+from omopso_rl.run.folder import HELD_OUT_FILE, load_run, write_run
+from omopso_rl.run.held_out import (
     add_held_out,
     choose_seed,
     evaluate_held_out,
@@ -20,9 +22,7 @@ from omopso_rl.heldout import (
     settings_of,
     training_reset_seeds,
 )
-from omopso_rl.runfolder import HELD_OUT_FILE, load_run, write_run
-from omopso_rl.runner import RunSpec, run
-from omopso_rl.seeding import call_seed, derive_seed, episode_reset_seed, evaluation_seed
+from omopso_rl.run.runner import RunSpec, run
 from omopso_rl.study import load_study, run_study
 
 STUB = "stub-continuous-v0"  # 5 steps per episode, returns known exactly
@@ -187,7 +187,7 @@ def test_folder_without_recorded_calls_avoids_a_superset_of_the_training_seeds(t
 def test_an_interrupted_add_leaves_a_readable_folder_and_resumes(tmp_path, monkeypatch):
     folder = write_run(tmp_path / "run", run(stub_spec(held_out_episodes=3)))
     expected = (folder / HELD_OUT_FILE).read_bytes()
-    from omopso_rl import runfolder
+    from omopso_rl.run import folder as runfolder
 
     real = runfolder._replace_file
     writes = []

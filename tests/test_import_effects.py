@@ -1,8 +1,8 @@
 """Importing the package changes nothing outside it: not the environment, not matplotlib's backend.
 
 The backends are chosen where drawing starts: MuJoCo's OpenGL when a renderer opens
-(:mod:`omopso_rl.opengl`), and no matplotlib backend at all, since the figures are ``Figure``
-objects written by the renderer of their file's format (:mod:`omopso_rl.plots`). Each check runs
+(:mod:`omopso_rl.core.opengl`), and no matplotlib backend at all, since the figures are ``Figure``
+objects written by the renderer of their file's format (:mod:`omopso_rl.analysis.plots`). Each check runs
 in a fresh interpreter, where nothing has been imported yet.
 """
 
@@ -40,7 +40,7 @@ PROBE = textwrap.dedent(
     print("imported", len(imported), "of", len(names))
     print("environment", changed)
     print("backend", dict.__getitem__(matplotlib.rcParams, "backend") == backend)
-    from omopso_rl.plots import plot_front
+    from omopso_rl.analysis.plots import plot_front
     with tempfile.TemporaryDirectory() as folder:
         files = plot_front(numpy.eye(2), ["a", "b"], os.path.join(folder, "front"))
         print("drawn", [os.path.getsize(f) > 0 for f in files])

@@ -8,8 +8,7 @@ from pymoo.indicators.hv import HV
 from pymoo.indicators.igd_plus import IGDPlus
 from pymoo.problems import get_problem
 
-from omopso_rl.evaluation import DIVERGED_RETURN
-from omopso_rl.indicators import (
+from omopso_rl.analysis.indicators import (
     HVBounds,
     bounded_hypervolume,
     compute_indicators,
@@ -22,6 +21,7 @@ from omopso_rl.indicators import (
     normalise,
     reference_front,
 )
+from omopso_rl.evaluation import DIVERGED_RETURN
 
 STAIRCASE = np.array([[1.0, 3.0], [2.0, 2.0], [3.0, 1.0]])  # reward units, maximised
 

@@ -15,9 +15,9 @@ from pymoo.optimize import minimize
 from pymoo.problems import get_problem
 
 import omopso_rl
-from omopso_rl.algorithms.omopso import OMOPSO, OMOPSOParameters
-from omopso_rl.archive import non_dominated
-from omopso_rl.errors import UserError
+from omopso_rl.algorithms.omopso.algorithm import OMOPSO, OMOPSOParameters
+from omopso_rl.core.dominance import non_dominated
+from omopso_rl.core.errors import UserError
 
 PROBLEMS = {
     "zdt1": {},

@@ -8,14 +8,12 @@ import pytest
 from pymoo.optimize import minimize
 from pymoo.problems import get_problem
 
-from omopso_rl.algorithms import omopso_settings
-from omopso_rl.algorithms.member_evaluations import LocalSteps, NoRows, Reevaluation
-from omopso_rl.algorithms.mutation import PolynomialMutation, ThirdsMutation
-from omopso_rl.algorithms.omopso import OMOPSO, OMOPSOParameters
-from omopso_rl.algorithms.omopso_archive import AutoEpsilon, FixedEpsilon
-from omopso_rl.algorithms.options import option_schema
-from omopso_rl.algorithms.registry import make_algorithm
-from omopso_rl.algorithms.velocity import (
+from omopso_rl.algorithms.omopso import parameters as omopso_settings
+from omopso_rl.algorithms.omopso.algorithm import OMOPSO, OMOPSOParameters
+from omopso_rl.algorithms.omopso.archive import AutoEpsilon, FixedEpsilon
+from omopso_rl.algorithms.omopso.member_evaluations import LocalSteps, NoRows, Reevaluation
+from omopso_rl.algorithms.omopso.mutation import PolynomialMutation, ThirdsMutation
+from omopso_rl.algorithms.omopso.velocity import (
     Constant,
     FallingInertia,
     MovingRange,
@@ -25,7 +23,9 @@ from omopso_rl.algorithms.velocity import (
     unconstricted,
     unlimited,
 )
-from omopso_rl.errors import UserError
+from omopso_rl.algorithms.options import option_schema
+from omopso_rl.algorithms.registry import make_algorithm
+from omopso_rl.core.errors import UserError
 
 
 def test_the_keyword_options_are_the_settings_fields():

@@ -12,21 +12,18 @@ from pymoo.core.problem import Problem
 from pymoo.optimize import minimize
 from pymoo.problems import get_problem
 
-from omopso_rl.algorithms.omopso import OMOPSO
-from omopso_rl.algorithms.registry import display_name, make_algorithm
-from omopso_rl.archive import (
+from omopso_rl.algorithms.omopso.algorithm import OMOPSO
+from omopso_rl.algorithms.omopso.archive_updates import (
     auto_epsilon,
-    crowding_distance,
-    sanitize_objectives,
-    space_crowding,
-    special_crowding_distance,
-    truncate_by_crowding,
     update_epsilon_archive,
     update_leaders,
 )
-from omopso_rl.errors import UserError
-from omopso_rl.local_search import SUCCESS_FACTOR, EvolutionStrategyStep, GaussianStep
-from omopso_rl.operators import (
+from omopso_rl.algorithms.omopso.local_search import (
+    SUCCESS_FACTOR,
+    EvolutionStrategyStep,
+    GaussianStep,
+)
+from omopso_rl.algorithms.omopso.operators import (
     binary_tournament,
     clamp_velocity,
     coefficient_schedule,
@@ -38,6 +35,15 @@ from omopso_rl.operators import (
     update_personal_best,
     update_velocity,
 )
+from omopso_rl.algorithms.registry import display_name, make_algorithm
+from omopso_rl.core.dominance import (
+    crowding_distance,
+    sanitize_objectives,
+    space_crowding,
+    special_crowding_distance,
+    truncate_by_crowding,
+)
+from omopso_rl.core.errors import UserError
 
 # --- the special crowding distance -----------------------------------------------------------
 

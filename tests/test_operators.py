@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from omopso_rl.operators import (
+from omopso_rl.algorithms.omopso.operators import (
     binary_tournament,
     confine_to_bounds,
     inertia_schedule,

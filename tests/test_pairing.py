@@ -19,20 +19,20 @@ from pymoo.core.algorithm import Algorithm
 from serial_executor import SerialExecutor
 from test_study import _group_gone, _runs, _start, _wait_for_runs, assert_same_runs
 
-from omopso_rl import problem as problem_module
 from omopso_rl import study as study_module
 from omopso_rl.algorithms.registry import make_algorithm
+from omopso_rl.analysis.summary import rank_sum, signed_rank
 from omopso_rl.cli import main
-from omopso_rl.errors import UserError
-from omopso_rl.executors import LocalExecutor
-from omopso_rl.heldout import add_held_out, reset_seeds, training_reset_seeds
-from omopso_rl.pairing import initial_population, start_from, trial_seed
-from omopso_rl.runfolder import load_run
-from omopso_rl.runner import RunSpec, run
-from omopso_rl.seeding import call_seed, derive_seed, evaluation_seed
-from omopso_rl.statistics import rank_sum, signed_rank
+from omopso_rl.core.errors import UserError
+from omopso_rl.core.seeding import call_seed, derive_seed, evaluation_seed
+from omopso_rl.core.testproblems import TestProblem
+from omopso_rl.evaluation import problem as problem_module
+from omopso_rl.jobs.executors import LocalExecutor
+from omopso_rl.run.folder import load_run
+from omopso_rl.run.held_out import add_held_out, reset_seeds, training_reset_seeds
+from omopso_rl.run.paired_trials import initial_population, start_from, trial_seed
+from omopso_rl.run.runner import RunSpec, run
 from omopso_rl.study import load_study, run_study
-from omopso_rl.testproblems import TestProblem
 
 pytestmark = pytest.mark.slow  # runs paired studies
 

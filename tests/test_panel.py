@@ -22,9 +22,9 @@ from omopso_rl.algorithms.cmaes import (
 from omopso_rl.algorithms.registry import display_name, make_algorithm
 from omopso_rl.algorithms.swarms import EvaluationBudget
 from omopso_rl.cli import main
-from omopso_rl.errors import UserError
-from omopso_rl.runner import RunSpec, run
-from omopso_rl.testproblems import TestProblem
+from omopso_rl.core.errors import UserError
+from omopso_rl.core.testproblems import TestProblem
+from omopso_rl.run.runner import RunSpec, run
 
 NEW = ["mopso-cd", "cmopso", "spea2", "agemoea2", "como-cmaes", "cmaes-ws"]
 BI_OBJECTIVE_ONLY = {"como-cmaes"}
@@ -302,7 +302,7 @@ def test_agemoea2_runs_past_pymoos_zero_division_on_zdt2():
 
 
 def test_a_sensitivity_analysis_takes_the_panels_options(tmp_path):
-    from omopso_rl.sensitivity.settings import load
+    from omopso_rl.sensitivity.file import load
 
     path = tmp_path / "panel.toml"
     path.write_text(

@@ -16,12 +16,12 @@ import numpy as np
 import pytest
 
 from omopso_rl.algorithms import pgmorl
-from omopso_rl.errors import UserError
+from omopso_rl.core.errors import UserError
+from omopso_rl.core.seeding import episode_reset_seed
 from omopso_rl.evaluation import EvaluationSettings, evaluate
-from omopso_rl.heldout import add_held_out
-from omopso_rl.runfolder import load_run, write_run
-from omopso_rl.runner import RunSpec, run
-from omopso_rl.seeding import episode_reset_seed
+from omopso_rl.run.folder import load_run, write_run
+from omopso_rl.run.held_out import add_held_out
+from omopso_rl.run.runner import RunSpec, run
 
 pytestmark = pytest.mark.morl  # needs the optional `morl` extra (torch, morl-baselines)
 
@@ -134,7 +134,7 @@ def test_engines_give_pgmorl_evaluation_returns(env_id, limit):
 
     _, action_space = pgmorl.describe_env(env_id)
     observation_space = env.observation_space
-    from omopso_rl.policies import PolicySpec
+    from omopso_rl.core.policies import PolicySpec
 
     policy = replace(
         PolicySpec.from_spaces(observation_space, action_space, (64, 64)),
@@ -157,7 +157,7 @@ def test_policy_vector_reproduces_the_actor():
     # in double, like our network: in float32 the difference would be torch's rounding, which
     # depends on the CPU's kernels (see _Float64Normalisation)
     net = _actor(env, scale=100.0, seed=5).double()
-    from omopso_rl.policies import PolicySpec
+    from omopso_rl.core.policies import PolicySpec
 
     policy = replace(
         PolicySpec.from_spaces(env.observation_space, env.action_space, (64, 64)),

@@ -11,8 +11,8 @@ from dataclasses import replace
 import pytest
 
 from omopso_rl.algorithms import pgmorl_budget
-from omopso_rl.errors import UserError
-from omopso_rl.runner import RunSpec
+from omopso_rl.core.errors import UserError
+from omopso_rl.run.runner import RunSpec
 
 
 def _spec(**changes) -> RunSpec:

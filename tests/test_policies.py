@@ -2,8 +2,8 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-from omopso_rl.errors import UserError
-from omopso_rl.policies import PolicySpec, softmax
+from omopso_rl.core.errors import UserError
+from omopso_rl.core.policies import PolicySpec, softmax
 
 
 def spec_continuous(hidden=(4, 4, 4)):

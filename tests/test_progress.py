@@ -9,8 +9,8 @@ from dataclasses import dataclass
 
 import pytest
 
-from omopso_rl.executors import JobFailure, LocalExecutor
-from omopso_rl.progress import JobsProgress, RunProgress, duration
+from omopso_rl.jobs.executors import JobFailure, LocalExecutor
+from omopso_rl.jobs.progress import JobsProgress, RunProgress, duration
 from omopso_rl.study import load_study, run_study
 
 

@@ -15,12 +15,12 @@ from pymoo.core.algorithm import Algorithm
 
 from omopso_rl.algorithms import registry
 from omopso_rl.algorithms.registry import ALGORITHMS, Entry, lookup, population_algorithms
-from omopso_rl.archive import non_dominated
-from omopso_rl.errors import UserError
+from omopso_rl.core.dominance import non_dominated
+from omopso_rl.core.errors import UserError
 from omopso_rl.evaluation import EvaluationSettings, evaluate
-from omopso_rl.pairing import initial_population
-from omopso_rl.runfolder import load_run, write_run
-from omopso_rl.runner import RunSpec, run
+from omopso_rl.run.folder import load_run, write_run
+from omopso_rl.run.paired_trials import initial_population
+from omopso_rl.run.runner import RunSpec, run
 
 
 def test_every_entry_is_a_factory_or_an_adapter():

@@ -16,14 +16,18 @@ import imageio.v3 as iio
 import numpy as np
 import pytest
 
+from omopso_rl.analysis.indicators import non_dominated
 from omopso_rl.cli import main
-from omopso_rl.envs import describe, make_env
-from omopso_rl.errors import UserError
+from omopso_rl.core.envs import describe, make_env
+from omopso_rl.core.errors import UserError
+from omopso_rl.core.policies import PolicySpec
 from omopso_rl.evaluation import evaluate_policies
-from omopso_rl.heldout import add_held_out
-from omopso_rl.indicators import non_dominated
-from omopso_rl.policies import PolicySpec
-from omopso_rl.render import (
+from omopso_rl.report import build_report
+from omopso_rl.report.interactive import front_figure
+from omopso_rl.report.videos import video_roles
+from omopso_rl.run.folder import HISTORY_COLUMNS, RunRecord, write_run
+from omopso_rl.run.held_out import add_held_out
+from omopso_rl.run.render import (
     Rendering,
     env_camera,
     frame_stride,
@@ -33,10 +37,6 @@ from omopso_rl.render import (
     render_run,
     select_policies,
 )
-from omopso_rl.report import build_report
-from omopso_rl.report.interactive import front_figure
-from omopso_rl.report.videos import video_roles
-from omopso_rl.runfolder import HISTORY_COLUMNS, RunRecord, write_run
 
 pytestmark = pytest.mark.slow  # draws real frames headless
 

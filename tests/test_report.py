@@ -18,16 +18,16 @@ from pymoo.indicators.gd_plus import GDPlus
 from pymoo.indicators.hv import HV
 from pymoo.indicators.igd_plus import IGDPlus
 
-from omopso_rl import plots
+from omopso_rl.analysis import plots
+from omopso_rl.analysis.indicators import normalise
+from omopso_rl.analysis.plots import display_name, plot_critical_difference, plot_front
 from omopso_rl.cli import main
-from omopso_rl.errors import UserError
-from omopso_rl.indicators import normalise
-from omopso_rl.plots import display_name, plot_critical_difference, plot_front
-from omopso_rl.policies import PolicySpec
+from omopso_rl.core.errors import UserError
+from omopso_rl.core.policies import PolicySpec
 from omopso_rl.report import build_report, efficiency_markdown, evolution_curves
-from omopso_rl.report.numbers import sample_efficiency
+from omopso_rl.report.indicator_values import sample_efficiency
 from omopso_rl.report.tables import cell_text, table_decimals
-from omopso_rl.runfolder import HISTORY_COLUMNS, RunRecord, write_run
+from omopso_rl.run.folder import HISTORY_COLUMNS, RunRecord, write_run
 
 pytestmark = pytest.mark.slow  # builds synthetic studies and reports them (module fixtures)
 
@@ -88,7 +88,7 @@ def write_synthetic_run(
         held_out=held_out_front(env, algorithm, trial) if held_out else None,
     )
     with pytest.MonkeyPatch.context() as patch:  # the run's own front.png is not under test
-        patch.setattr("omopso_rl.plots.plot_front", _touch)
+        patch.setattr("omopso_rl.analysis.plots.plot_front", _touch)
         return write_run(root / "runs" / env / algorithm / f"trial_{trial:02d}", record)
 
 

@@ -22,10 +22,10 @@ from cli_checks import one_line
 from test_report import write_synthetic_run
 
 from omopso_rl.cli import main
-from omopso_rl.errors import UserError
-from omopso_rl.locks import sibling_lock
-from omopso_rl.outputs import REPORT_ENTRIES, remove_leftovers
+from omopso_rl.core.errors import UserError
+from omopso_rl.jobs.locks import sibling_lock
 from omopso_rl.report import build_report
+from omopso_rl.run.outputs import REPORT_ENTRIES, remove_leftovers
 
 pytestmark = pytest.mark.slow  # builds, interrupts and replaces reports
 

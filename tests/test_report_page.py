@@ -15,13 +15,18 @@ import numpy as np
 import pytest
 from test_report import ENVIRONMENTS, RADIUS, TRAINING, TRIALS, write_synthetic_run
 
-from omopso_rl import jobs
+from omopso_rl.analysis.summary import Observation, summarise
+from omopso_rl.analysis.winner_tests import (
+    holm,
+    smallest_friedman_p,
+    smallest_rank_sum_p,
+    winner_tests,
+)
+from omopso_rl.jobs import service as jobs
 from omopso_rl.report import build_report
+from omopso_rl.report.index_page import _videos_html
 from omopso_rl.report.interactive import clip_note, front_figure
 from omopso_rl.report.legend import equal_indicator_notes
-from omopso_rl.report.page import _videos_html
-from omopso_rl.statistics import Observation, summarise
-from omopso_rl.winner_tests import holm, smallest_friedman_p, smallest_rank_sum_p, winner_tests
 
 pytestmark = pytest.mark.slow  # builds reports and reads their pages
 

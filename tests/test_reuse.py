@@ -11,7 +11,7 @@ import pytest
 from serial_executor import SerialExecutor
 
 from omopso_rl.cli import main
-from omopso_rl.runfolder import load_run
+from omopso_rl.run.folder import load_run
 from omopso_rl.study import load_study, run_study
 
 pytestmark = pytest.mark.slow  # runs studies

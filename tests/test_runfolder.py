@@ -3,9 +3,9 @@ import json
 import numpy as np
 import pytest
 
-from omopso_rl.errors import UserError
-from omopso_rl.policies import PolicySpec
-from omopso_rl.runfolder import RUN_FILES, RunRecord, find_runs, load_run, write_run
+from omopso_rl.core.errors import UserError
+from omopso_rl.core.policies import PolicySpec
+from omopso_rl.run.folder import RUN_FILES, RunRecord, find_runs, load_run, write_run
 
 
 def make_record(k=3, seed=0):

@@ -26,14 +26,14 @@ import pytest
 from cli_checks import cli, one_line
 from serial_executor import SerialExecutor
 
-from omopso_rl import executors
 from omopso_rl import study as study_module
-from omopso_rl.errors import UserError
-from omopso_rl.executors import JobFailure, LocalExecutor
-from omopso_rl.jobs import LOCK_FILE, FolderLock
-from omopso_rl.runfolder import load_run, write_run
-from omopso_rl.runner import RunSpec
-from omopso_rl.runner import run as run_spec
+from omopso_rl.core.errors import UserError
+from omopso_rl.jobs import executors
+from omopso_rl.jobs.executors import JobFailure, LocalExecutor
+from omopso_rl.jobs.service import LOCK_FILE, FolderLock
+from omopso_rl.run.folder import load_run, write_run
+from omopso_rl.run.runner import RunSpec
+from omopso_rl.run.runner import run as run_spec
 from omopso_rl.study import load_study, run_study
 
 TINY_RUN = ["--pop-size", "4", "--generations", "1", "--episodes", "1"]
@@ -156,7 +156,7 @@ def test_the_lock_refuses_a_second_holder_and_is_released(tmp_path):
 def test_a_stale_lock_is_taken_over(tmp_path, capsys, reference):
     out = tmp_path / "out"
     code = (
-        "import sys, time; from omopso_rl.jobs import FolderLock; "
+        "import sys, time; from omopso_rl.jobs.service import FolderLock; "
         f"FolderLock({str(out)!r}).acquire(); print('held', flush=True); time.sleep(600)"
     )
     holder = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True)
@@ -183,7 +183,7 @@ def _no_search(monkeypatch):
     def refuse(*args, **kwargs):
         raise AssertionError("the search started before the output was checked")
 
-    monkeypatch.setattr("omopso_rl.runner.run", refuse)
+    monkeypatch.setattr("omopso_rl.run.runner.run", refuse)
 
 
 def test_run_force_replaces_only_a_run_folder(tmp_path, capsys, monkeypatch, run_folder):
@@ -315,7 +315,7 @@ def test_a_study_that_cannot_write_a_run_stops_with_one_line_and_resumes(
             raise OSError(errno.ENOSPC, "No space left on device", str(path))
         return real_savez(path, *args, **kwargs)
 
-    monkeypatch.setattr("omopso_rl.runfolder.np.savez", full_disk)
+    monkeypatch.setattr("omopso_rl.run.folder.np.savez", full_disk)
     monkeypatch.setattr(executors, "make_executor", lambda *a, **k: SerialExecutor())
     code, _, err = cli(capsys, "study", source, "--out", out, "--quiet")
     assert_one_line_error(code, err, "cannot write", "No space left on device")
@@ -323,7 +323,7 @@ def test_a_study_that_cannot_write_a_run_stops_with_one_line_and_resumes(
     assert not list(out.rglob("*.partial-*")) and not (out / LOCK_FILE).exists()
     load_run(_runs(out)[0])
     assert not (out / "budgets.csv").exists()
-    monkeypatch.setattr("omopso_rl.runfolder.np.savez", real_savez)
+    monkeypatch.setattr("omopso_rl.run.folder.np.savez", real_savez)
     code, _, err = cli(capsys, "study", source, "--out", out, "--quiet")
     assert code == 0, err
     same_runs(reference, out)
@@ -393,7 +393,7 @@ def test_a_run_that_cannot_write_leaves_nothing(tmp_path, capsys, monkeypatch):
     def full_disk(path, *args, **kwargs):
         raise OSError(errno.ENOSPC, "No space left on device", str(path))
 
-    monkeypatch.setattr("omopso_rl.runfolder.np.savez", full_disk)
+    monkeypatch.setattr("omopso_rl.run.folder.np.savez", full_disk)
     code, _, err = cli(capsys, "run", "--out", tmp_path / "run", *TINY_RUN)
     assert_one_line_error(code, err, "cannot write", "No space left on device")
     assert list(tmp_path.iterdir()) == []
@@ -521,7 +521,7 @@ def test_a_study_too_large_to_fit_is_refused(tmp_path):
 
 
 def test_workers_beyond_the_cores_are_capped_and_said(tmp_path, capsys):
-    from omopso_rl.resources import usable_cores
+    from omopso_rl.core.resources import usable_cores
 
     code, _, err = cli(capsys, "run", "--workers", "2000", "--out", tmp_path / "r", *TINY_RUN)
     assert code == 0
@@ -530,7 +530,7 @@ def test_workers_beyond_the_cores_are_capped_and_said(tmp_path, capsys):
 
 
 def test_study_workers_are_capped_to_cores_jobs_and_memory(tmp_path, capsys, monkeypatch):
-    from omopso_rl import resources
+    from omopso_rl.core import resources
 
     study = load_study(write_study(tmp_path), {"workers": 2000})
     execution = executors.Execution(study.executor, study.workers, study.address)
@@ -767,7 +767,7 @@ def test_ray_retries_a_killed_worker_but_not_a_job_error(tmp_path):
     ray = pytest.importorskip("ray")
     import threading
 
-    from omopso_rl.executors import RayExecutor
+    from omopso_rl.jobs.executors import RayExecutor
 
     ray.cloudpickle.register_pickle_by_value(sys.modules[__name__])  # tests are not installed
 
@@ -795,7 +795,7 @@ def test_ray_retries_a_killed_worker_but_not_a_job_error(tmp_path):
 def test_evaluate_policies_uses_all_cores_by_default(monkeypatch):
     import omopso_rl.evaluation as evaluation
     from omopso_rl import evaluate_policies
-    from omopso_rl.resources import usable_cores
+    from omopso_rl.core.resources import usable_cores
 
     seen = []
     real = evaluation.evaluate
@@ -818,7 +818,7 @@ def test_evaluate_policies_uses_all_cores_by_default(monkeypatch):
 
 def test_help_shows_defaults_and_names(capsys):
     from omopso_rl.algorithms.registry import ALGORITHMS
-    from omopso_rl.policies import ACTIVATIONS
+    from omopso_rl.core.policies import ACTIVATIONS
 
     code, out, _ = cli(capsys, "run", "--help")
     assert code == 0

@@ -18,11 +18,11 @@ from pymoo.problems import get_problem
 from serial_executor import SerialExecutor
 
 from omopso_rl.cli import main
-from omopso_rl.errors import UserError
-from omopso_rl.executors import LocalExecutor
-from omopso_rl.runfolder import load_run, write_run
-from omopso_rl.runner import RunSpec
-from omopso_rl.runner import run as run_spec
+from omopso_rl.core.errors import UserError
+from omopso_rl.jobs.executors import LocalExecutor
+from omopso_rl.run.folder import load_run, write_run
+from omopso_rl.run.runner import RunSpec
+from omopso_rl.run.runner import run as run_spec
 from omopso_rl.sensitivity import build, load, parse, run_sensitivity
 
 pytestmark = pytest.mark.slow  # runs sensitivity analyses
@@ -140,7 +140,7 @@ def test_parameters_address_options_and_elements_of_pairs(tmp_path):
 def test_the_design_is_salib_morris_with_its_seed(tmp_path):
     from SALib.sample import morris
 
-    from omopso_rl.seeding import derive_seed
+    from omopso_rl.core.seeding import derive_seed
 
     sensitivity = load(write(tmp_path, SMALL))
     expected = morris.sample(
@@ -370,7 +370,7 @@ def test_noise_floor_is_the_mu_star_of_a_parameter_without_effect():
 
 
 def test_a_change_of_an_algorithms_defaults_makes_another_analysis(small_reference, monkeypatch):
-    from omopso_rl.algorithms import omopso
+    from omopso_rl.algorithms.omopso import algorithm as omopso
 
     changed = {**omopso.VARIANT_DEFAULTS["plus"], "distribution_index": 30.0}
     monkeypatch.setitem(omopso.VARIANT_DEFAULTS, "plus", changed)

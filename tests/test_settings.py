@@ -1,5 +1,5 @@
-"""The run settings declared once (omopso_rl.settings) and config.json read and written by one
-module (omopso_rl.runconfig): everything derived from the declaration agrees with it."""
+"""The run settings declared once (omopso_rl.core.run_settings) and config.json read and written by one
+module (omopso_rl.run.config): everything derived from the declaration agrees with it."""
 
 from __future__ import annotations
 
@@ -9,15 +9,12 @@ from dataclasses import fields
 
 import pytest
 
-from omopso_rl import settings as settings_module
 from omopso_rl.commands.run import add_parser as add_run_parser
 from omopso_rl.commands.study import OVERRIDES
-from omopso_rl.errors import UserError
-from omopso_rl.evaluation import EvaluationSettings
-from omopso_rl.policies import PolicySpec
-from omopso_rl.runconfig import VERSION_1_SETTINGS, RunConfig, new_config
-from omopso_rl.runner import RunSpec
-from omopso_rl.settings import (
+from omopso_rl.core import run_settings as settings_module
+from omopso_rl.core.errors import UserError
+from omopso_rl.core.policies import PolicySpec
+from omopso_rl.core.run_settings import (
     DEFAULTS,
     RUN_SETTINGS,
     SETTINGS,
@@ -26,6 +23,9 @@ from omopso_rl.settings import (
     checked,
     recorded,
 )
+from omopso_rl.evaluation import EvaluationSettings
+from omopso_rl.run.config import VERSION_1_SETTINGS, RunConfig, new_config
+from omopso_rl.run.runner import RunSpec
 from omopso_rl.study import SCHEMA, Study
 
 # A value out of range (or of the wrong type) for each declared setting, and the words the

@@ -7,9 +7,7 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from omopso_rl.cli import main
-from omopso_rl.errors import UserError
-from omopso_rl.statistics import (
+from omopso_rl.analysis.summary import (
     Observation,
     best_marks,
     block_ranks,
@@ -23,6 +21,8 @@ from omopso_rl.statistics import (
     summarise,
     vargha_delaney_a,
 )
+from omopso_rl.cli import main
+from omopso_rl.core.errors import UserError
 
 # q_0.05 of the Nemenyi test, Demšar (2006), Table 5(a).
 DEMSAR_Q05 = {2: 1.960, 3: 2.343, 4: 2.569, 5: 2.728, 6: 2.850, 10: 3.164}

@@ -16,13 +16,14 @@ import numpy as np
 import pytest
 from serial_executor import SerialExecutor
 
-from omopso_rl import executors, jobs
 from omopso_rl import study as study_module
 from omopso_rl.cli import main
-from omopso_rl.errors import UserError
-from omopso_rl.executors import JobFailure, LocalExecutor
-from omopso_rl.runfolder import load_run
-from omopso_rl.seeding import derive_seed
+from omopso_rl.core.errors import UserError
+from omopso_rl.core.seeding import derive_seed
+from omopso_rl.jobs import executors
+from omopso_rl.jobs import service as jobs
+from omopso_rl.jobs.executors import JobFailure, LocalExecutor
+from omopso_rl.run.folder import load_run
 from omopso_rl.study import build_study, load_study, parse_study, run_study
 
 pytestmark = pytest.mark.slow  # runs studies (kill, resume, Ray)
@@ -125,7 +126,7 @@ def test_overrides_replace_the_file_settings(tmp_path):
 
 def _omopso_available() -> bool:
     try:
-        from omopso_rl.algorithms import omopso
+        from omopso_rl.algorithms.omopso import algorithm as omopso
 
         return hasattr(omopso, "make_omopso")
     except ImportError:

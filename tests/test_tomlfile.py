@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import pytest
 
-from omopso_rl.errors import UserError
-from omopso_rl.tomlfile import check_names, check_table, load_toml, read_text
+from omopso_rl.core.errors import UserError
+from omopso_rl.core.tomlfile import check_names, check_table, load_toml, read_text
 
 SCHEMA = {"seed": ((int,), "an integer"), "gamma": ((int, float), "a number")}
 SCHEMA["paired"] = ((bool,), "true or false")

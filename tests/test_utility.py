@@ -16,8 +16,7 @@ import numpy as np
 import pytest
 from pymoo.util.ref_dirs import get_reference_directions
 
-from omopso_rl.cli import main
-from omopso_rl.indicators import (
+from omopso_rl.analysis.indicators import (
     SHIPPED_WEIGHTS,
     cardinality,
     expected_utility,
@@ -27,8 +26,9 @@ from omopso_rl.indicators import (
     utility_weights,
     weights_csv,
 )
+from omopso_rl.cli import main
 from omopso_rl.report.legend import better_sentence
-from omopso_rl.runfolder import load_run
+from omopso_rl.run.folder import load_run
 
 try:
     from morl_baselines.common.performance_indicators import expected_utility as morl_eum

@@ -9,7 +9,7 @@ from importlib import import_module
 
 from . import __version__
 from .commands.common import stop_on_sigterm
-from .errors import UserError
+from .core.errors import UserError
 
 COMMANDS = (
     "run",

@@ -1,6 +1,6 @@
 """A study: every (environment, algorithm, trial) job of a TOML file, resumable and safe.
 
-The study folder ``<out>`` (kept by :mod:`omopso_rl.jobs`) holds
+The study folder ``<out>`` (kept by :mod:`omopso_rl.jobs.service`) holds
 
 - ``study.json``: the resolved settings that decide the results (its identity); a folder started
   with other settings is refused, never mixed. Execution settings (workers, executor, address)
@@ -12,7 +12,7 @@ The study folder ``<out>`` (kept by :mod:`omopso_rl.jobs`) holds
 Job ``(env_id, algorithm, trial)`` runs with seed ``derive_seed(study_seed, env_id, algorithm,
 trial)``, so its result does not depend on which other jobs run, in what order, or where. In a
 paired study (``paired = true``) every job of a trial also gets the trial seed of
-:mod:`omopso_rl.pairing`: the algorithms of one trial start from the same policies and meet
+:mod:`omopso_rl.run.paired_trials`: the algorithms of one trial start from the same policies and meet
 the same episodes.
 Starting the same study again runs only the jobs without a run folder.
 """
@@ -23,20 +23,20 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
-from . import jobs
 from .algorithms.registry import ALGORITHMS, check_algorithm, folder_name
-from .envs import check_env_id
-from .errors import UserError
+from .core.envs import check_env_id
+from .core.errors import UserError
+from .core.resources import available_memory, format_bytes, spec_memory
+from .core.run_settings import RUN_SETTINGS, RunSettings, checked, recorded
+from .core.seeding import derive_seed
+from .core.testproblems import is_test_problem
+from .core.tomlfile import check_names, check_table, load_toml, read_text
 from .evaluation import DEFAULT_ENGINE, ENGINES
-from .executors import Execution, check_execution
-from .outputs import STUDY_FOLDER
-from .pairing import trial_seed
-from .resources import available_memory, format_bytes, spec_memory
-from .runner import RunSpec
-from .seeding import derive_seed
-from .settings import RUN_SETTINGS, RunSettings, checked, recorded
-from .testproblems import is_test_problem
-from .tomlfile import check_names, check_table, load_toml, read_text
+from .jobs import service as jobs
+from .jobs.executors import Execution, check_execution
+from .run.outputs import STUDY_FOLDER
+from .run.paired_trials import trial_seed
+from .run.runner import RunSpec
 
 STUDY_FILE = "study.json"
 FAILURES_FILE = jobs.FAILURES_FILE
@@ -44,7 +44,7 @@ BUDGETS_FILE = jobs.BUDGETS_FILE
 BUDGET_COLUMNS = ("env", "algorithm", "trial", *jobs.BUDGET_FIELDS)
 
 # The TOML schema: section -> key -> (expected type, description of that type); the [run]
-# table's is the declaration of the run settings (omopso_rl.settings).
+# table's is the declaration of the run settings (omopso_rl.core.run_settings).
 _INT, _STR = (int,), (str,)
 SCHEMA: dict[str, dict[str, tuple[tuple[type, ...], str]]] = {
     "study": {
@@ -73,7 +73,7 @@ class Job:
     algorithm: str
     trial: int
     seed: int
-    trial_seed: int | None = None  # a paired study's trial seed (omopso_rl.pairing)
+    trial_seed: int | None = None  # a paired study's trial seed (omopso_rl.run.paired_trials)
 
     @property
     def label(self) -> str:
@@ -87,7 +87,7 @@ class Job:
 @dataclass(frozen=True)
 class Study(RunSettings):
     """The resolved settings of a study: its own, and the run settings its jobs share
-    (:class:`~omopso_rl.settings.RunSettings`, keyword-only)."""
+    (:class:`~omopso_rl.core.run_settings.RunSettings`, keyword-only)."""
 
     name: str
     seed: int
@@ -274,7 +274,7 @@ def load_study(path: str | Path, overrides: dict | None = None) -> Study:
 
 
 # --------------------------------------------------------------------------------------------
-# The study folder (the job service is omopso_rl.jobs)
+# The study folder (the job service is omopso_rl.jobs.service)
 
 
 def open_folder(study: Study, out: Path, source: str | None = None) -> Study:
@@ -305,7 +305,7 @@ def _budget_key(job: Job) -> dict:
     return {"env": job.env_id, "algorithm": job.algorithm, "trial": job.trial}
 
 
-# A study's folder, for the job service (omopso_rl.jobs).
+# A study's folder, for the job service (omopso_rl.jobs.service).
 FOLDER = jobs.FolderKind(STUDY_FILE, "study", STUDY_FOLDER, "study", BUDGET_COLUMNS, _budget_key)
 
 
@@ -390,7 +390,7 @@ def run_study(
     reuse: Sequence[Path] = (),
 ) -> jobs.JobsResult:
     """Run every job of ``study`` that has no run folder in ``out`` yet; write each as it ends
-    (:func:`omopso_rl.jobs.run_folder`: one process at a time, the folder locked). A job whose
+    (:func:`omopso_rl.jobs.service.run_folder`: one process at a time, the folder locked). A job whose
     run a study folder of ``reuse`` already holds, with the same settings and package
     versions, has that run copied instead of run again (its seed depends only on the study's
     seed, environment, algorithm and trial)."""

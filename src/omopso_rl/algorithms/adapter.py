@@ -23,8 +23,8 @@ from typing import Any, Protocol
 
 import numpy as np
 
+from ..core.policies import PolicySpec
 from ..evaluation import EvaluationSettings
-from ..policies import PolicySpec
 
 Progress = Callable[[dict], None]
 
@@ -38,10 +38,10 @@ class RunContext:
     # with ``replace(evaluation, policy=its PolicySpec)``. None on a test problem.
     evaluation: EvaluationSettings | None
     # The seed of the run's evaluation calls: call k resets its episodes from
-    # ``call_seed(evaluation_seed, k)`` (omopso_rl.seeding), as a problem's calls do.
+    # ``call_seed(evaluation_seed, k)`` (omopso_rl.core.seeding), as a problem's calls do.
     evaluation_seed: int
     # A paired trial's shared first population, drawn in the given bounds ``(xl, xu)``
-    # (omopso_rl.pairing); None when the run is not paired.
+    # (omopso_rl.run.paired_trials); None when the run is not paired.
     initial_population: Callable[[Any, Any], np.ndarray] | None = None
     progress: Progress | None = None  # called with a history row (and more keys) as it goes
 

@@ -31,7 +31,7 @@ from pymoo.algorithms.moo.spea2 import SPEA2, SPEA2Survival
 from pymoo.core.algorithm import Algorithm
 from pymoo.util.ref_dirs import get_reference_directions
 
-from ..errors import UserError
+from ..core.errors import UserError
 from .options import Range
 
 # Seed of the Riesz s-energy directions: a constant, so that every run of a study shares them.

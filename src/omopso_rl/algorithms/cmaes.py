@@ -39,8 +39,8 @@ from pymoo.core.algorithm import Algorithm
 from pymoo.core.population import Population
 from pymoo.util.display.multi import MultiObjectiveOutput
 
-from ..archive import non_dominated
-from ..errors import UserError
+from ..core.dominance import non_dominated
+from ..core.errors import UserError
 from .baselines import reference_directions
 from .options import Range
 

@@ -4,7 +4,7 @@ PGMORL is not a pymoo Algorithm: morl-baselines trains its population of PPO age
 This module is its foreign adapter (:mod:`omopso_rl.algorithms.adapter`): :func:`train` runs
 it at the environment-step budget of the OMOPSO-RL run with the same settings
 (:mod:`omopso_rl.algorithms.pgmorl_budget`) and returns its raw result, whose policies are
-PGMORL's actors written as :class:`~omopso_rl.policies.PolicySpec` policies (two tanh hidden
+PGMORL's actors written as :class:`~omopso_rl.core.policies.PolicySpec` policies (two tanh hidden
 layers, a linear output clipped to the action bounds, each policy's own observation
 normalisation): our engines evaluate and reload them like any other run's, and the run layer
 records them like any other run's. The budget rule, the schedule scaling and what is and is
@@ -26,13 +26,13 @@ import gymnasium as gym
 import numpy as np
 from gymnasium.wrappers.utils import update_mean_var_count_from_moments
 
-from .. import envs
-from ..archive import non_dominated
-from ..errors import UserError
+from ..core import envs
+from ..core.dominance import non_dominated
+from ..core.errors import UserError
+from ..core.policies import PolicySpec
+from ..core.resources import installed_versions
+from ..core.seeding import call_seed, derive_seed
 from ..evaluation import EvaluationSettings, evaluate
-from ..policies import PolicySpec
-from ..resources import installed_versions
-from ..seeding import call_seed, derive_seed
 from .adapter import Progress, RunContext, SearchResult
 from .pgmorl_budget import (
     NUM_ENVS,

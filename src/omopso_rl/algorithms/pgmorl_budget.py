@@ -14,8 +14,8 @@ from dataclasses import dataclass, replace
 import gymnasium as gym
 import numpy as np
 
-from .. import envs
-from ..errors import UserError
+from ..core import envs
+from ..core.errors import UserError
 
 # PGMORL's sizes: 6 agents by default (its 6 warm-up weights, delta_weight 0.2) on 4 vector
 # envs, each policy evaluation 5 episodes (MOPolicy.policy_eval's default).

@@ -12,10 +12,10 @@ from typing import Any, cast
 
 from pymoo.core.algorithm import Algorithm
 
-from ..envs import describe
-from ..errors import UserError
+from ..core.envs import describe
+from ..core.errors import UserError
 from .adapter import Adapter
-from .omopso import OMOPSO
+from .omopso.algorithm import OMOPSO
 from .options import check_options as _check_options
 
 

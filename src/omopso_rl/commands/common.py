@@ -12,11 +12,11 @@ from collections.abc import Callable, Iterable
 from pathlib import Path
 from typing import Any, TypeVar
 
-from ..errors import UserError
+from ..core.errors import UserError
+from ..core.resources import usable_cores
+from ..core.run_settings import SETTINGS, Setting
 from ..evaluation import DEFAULT_ENGINE, ENGINES
-from ..render import parse_size
-from ..resources import usable_cores
-from ..settings import SETTINGS, Setting
+from ..run.render import parse_size
 
 T = TypeVar("T")
 
@@ -82,7 +82,7 @@ def positive_float(text: str) -> float:
 
 
 def frame_size(text: str) -> tuple[int, int]:
-    """``"320x240"`` -> ``(320, 240)`` (see :func:`omopso_rl.render.parse_size`)."""
+    """``"320x240"`` -> ``(320, 240)`` (see :func:`omopso_rl.run.render.parse_size`)."""
     try:
         return parse_size(text)
     except UserError as error:
@@ -119,7 +119,7 @@ def add_setting_option(
     restrict: bool = False,
     study: bool = False,
 ) -> None:
-    """The option of a declared run setting (:mod:`omopso_rl.settings`): ``names`` fills in
+    """The option of a declared run setting (:mod:`omopso_rl.core.run_settings`): ``names`` fills in
     the ``{choices}`` of its help (and, with ``restrict``, are its only values). ``study``:
     an override of a study file's value, None by default."""
     names = list(names or ())

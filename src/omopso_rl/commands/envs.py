@@ -6,7 +6,7 @@ import argparse
 
 import gymnasium as gym
 
-from ..envs import OBJECTIVE_NAMES, PAPER_ENVIRONMENTS, install_hint, missing_packages
+from ..core.envs import OBJECTIVE_NAMES, PAPER_ENVIRONMENTS, install_hint, missing_packages
 
 
 def add_parser(subparsers) -> None:

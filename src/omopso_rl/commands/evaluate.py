@@ -9,14 +9,14 @@ import sys
 
 import numpy as np
 
-from ..envs import check_env_id, describe
-from ..errors import UserError
+from ..core.envs import check_env_id, describe
+from ..core.errors import UserError
+from ..core.policies import PolicySpec
+from ..core.resources import cap_workers, check_memory
 from ..evaluation import evaluate
-from ..outputs import EVALUATION_CSV, check_output, write_text_atomic
-from ..policies import PolicySpec
-from ..resources import cap_workers, check_memory
-from ..runfolder import load_run, require_policies
-from ..runner import RunSpec
+from ..run.folder import load_run, require_policies
+from ..run.outputs import EVALUATION_CSV, check_output, write_text_atomic
+from ..run.runner import RunSpec
 from .common import add_engine_options, folder_path, non_negative_int, positive_int
 
 

@@ -8,13 +8,13 @@ from pathlib import Path
 
 from tqdm import tqdm
 
-from ..errors import UserError
-from ..heldout import DEFAULT_EPISODES, add_held_out
-from ..jobs import FolderLock, amend_identity
-from ..outputs import writing
-from ..resources import cap_workers, check_memory
-from ..runfolder import find_runs, load_run
-from ..runner import RunSpec
+from ..core.errors import UserError
+from ..core.resources import cap_workers, check_memory
+from ..jobs.service import FolderLock, amend_identity
+from ..run.folder import find_runs, load_run
+from ..run.held_out import DEFAULT_EPISODES, add_held_out
+from ..run.outputs import writing
+from ..run.runner import RunSpec
 from ..study import STUDY_FILE
 from .common import folder_path, positive_int
 

@@ -7,8 +7,8 @@ import shutil
 import tempfile
 from pathlib import Path
 
-from ..outputs import VIDEO_FOLDER, check_output, writing
-from ..render import Rendering, render_run
+from ..run.outputs import VIDEO_FOLDER, check_output, writing
+from ..run.render import Rendering, render_run
 from .common import folder_path, frame_size, non_negative_int, positive_float, positive_int
 
 

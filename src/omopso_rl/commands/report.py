@@ -6,9 +6,9 @@ import argparse
 from pathlib import Path
 
 from ..algorithms.registry import ALGORITHMS
-from ..errors import UserError
-from ..outputs import REPORT_FOLDER, check_output, writing
+from ..core.errors import UserError
 from ..report import build_report
+from ..run.outputs import REPORT_FOLDER, check_output, writing
 from .common import folder_path, positive_int
 
 

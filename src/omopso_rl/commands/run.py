@@ -6,15 +6,15 @@ import argparse
 import sys
 
 from ..algorithms.registry import ALGORITHMS
+from ..core.policies import ACTIVATIONS
+from ..core.resources import cap_workers
+from ..core.run_settings import SETTINGS
 from ..evaluation import ENGINES
-from ..outputs import RUN_FOLDER, check_output
-from ..policies import ACTIVATIONS
-from ..progress import RunProgress
-from ..resources import cap_workers
-from ..runfolder import write_run
-from ..runner import RunSpec
-from ..runner import run as run_spec
-from ..settings import SETTINGS
+from ..jobs.progress import RunProgress
+from ..run.folder import write_run
+from ..run.outputs import RUN_FOLDER, check_output
+from ..run.runner import RunSpec
+from ..run.runner import run as run_spec
 from .common import add_setting_option, add_workers_option, key_value
 
 

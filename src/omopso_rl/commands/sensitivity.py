@@ -6,9 +6,9 @@ import argparse
 import sys
 from pathlib import Path
 
-from ..executors import check_reachable
-from ..jobs import FAILURES_FILE
-from ..outputs import SENSITIVITY_FOLDER, check_output
+from ..jobs.executors import check_reachable
+from ..jobs.service import FAILURES_FILE
+from ..run.outputs import SENSITIVITY_FOLDER, check_output
 from ..sensitivity import load, run_sensitivity
 from .common import positive_int, report_failures
 

@@ -6,8 +6,8 @@ import argparse
 import json
 
 from ..algorithms.registry import ALGORITHMS
-from ..outputs import STATS_JSON, check_output, write_text_atomic
-from ..statistics import read_table, summarise
+from ..analysis.summary import read_table, summarise
+from ..run.outputs import STATS_JSON, check_output, write_text_atomic
 from .common import open_unit_float
 
 

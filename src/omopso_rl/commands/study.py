@@ -6,9 +6,9 @@ import argparse
 from pathlib import Path
 
 from ..algorithms.registry import ALGORITHMS
-from ..executors import check_reachable
-from ..outputs import STUDY_FOLDER, check_output
-from ..settings import SETTINGS
+from ..core.run_settings import SETTINGS
+from ..jobs.executors import check_reachable
+from ..run.outputs import STUDY_FOLDER, check_output
 from ..study import (
     BUDGETS_FILE,
     FAILURES_FILE,

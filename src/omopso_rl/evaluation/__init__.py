@@ -1,6 +1,6 @@
 """Evaluating a population of policies: mean vector returns over seeded episodes.
 
-Every engine follows the same contract (:mod:`omopso_rl.seeding` for the seeds):
+Every engine follows the same contract (:mod:`omopso_rl.core.seeding` for the seeds):
 
 - policy ``i`` of the call runs episodes ``j = 0 .. episodes-1``; episode ``j`` is reset with
   ``episode_reset_seed(seed, j)`` for every policy, and a discrete policy samples its actions
@@ -19,8 +19,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..resources import usable_cores
-from ..settings import DEFAULTS
+from ..core.resources import usable_cores
+from ..core.run_settings import DEFAULTS
 from . import fast_engine, gym_engine
 from .contract import (
     DEFAULT_ENGINE,

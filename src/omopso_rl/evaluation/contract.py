@@ -9,10 +9,10 @@ from typing import Any
 
 import numpy as np
 
-from ..envs import check_env_id
-from ..errors import UserError
-from ..policies import PolicySpec
-from ..settings import DEFAULTS, SETTINGS, RunSettings
+from ..core.envs import check_env_id
+from ..core.errors import UserError
+from ..core.policies import PolicySpec
+from ..core.run_settings import DEFAULTS, SETTINGS, RunSettings
 
 # Return given, per objective, to an episode whose simulation diverged.
 DIVERGED_RETURN = -1.0e6
@@ -89,7 +89,7 @@ class EvaluationSettings:
     @classmethod
     def on(cls, env_id: str, *, workers: int = 1, **run: Any) -> EvaluationSettings:
         """The evaluation settings on ``env_id`` (checked) of a run with the run settings
-        ``run`` (keywords of :class:`~omopso_rl.settings.RunSettings`; the others default)."""
+        ``run`` (keywords of :class:`~omopso_rl.core.run_settings.RunSettings`; the others default)."""
         check_env_id(env_id)
         return cls.of(RunSettings(**run), env_id, workers=workers)
 

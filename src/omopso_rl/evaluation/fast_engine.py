@@ -14,9 +14,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from .. import envs
-from ..policies import ACTIVATIONS, PolicySpec
-from ..seeding import action_generator, episode_reset_seed
+from ..core import envs
+from ..core.policies import ACTIVATIONS, PolicySpec
+from ..core.seeding import action_generator, episode_reset_seed
 from .contract import DIVERGED_RETURN, Evaluation, EvaluationSettings, diverged
 from .gym_engine import instability_count
 from .mujoco_direct import DirectSimulation, direct_family

@@ -5,9 +5,9 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from ..envs import make_env
-from ..policies import PolicySpec
-from ..seeding import action_generator, episode_reset_seed
+from ..core.envs import make_env
+from ..core.policies import PolicySpec
+from ..core.seeding import action_generator, episode_reset_seed
 from .contract import DIVERGED_RETURN, Evaluation, EvaluationSettings
 
 # MuJoCo warnings that mean the simulation became unstable (it then resets itself silently).

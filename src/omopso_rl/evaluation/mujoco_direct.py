@@ -15,7 +15,7 @@ from functools import lru_cache
 import numpy as np
 from gymnasium.utils import seeding
 
-from ..envs import make_env
+from ..core.envs import make_env
 from .contract import diverged
 from .families import Family, family_of
 from .physics import BatchPhysics, ThreadedPhysics, ids32

@@ -10,7 +10,7 @@
 - ``ranks.md``: average ranks, Friedman test and Nemenyi CD per indicator and pooled;
 - ``table_utility.md``, ``.tex``, ``.csv``, ``ranks_utility.md``, ``eum_weights/<env>.csv``:
   Table 2, the expected utility metric (EUM) and the front's cardinality with the statistics
-  of Table 1, on the same returns (:mod:`omopso_rl.report.utility`); their rows also join
+  of Table 1, on the same returns (:mod:`omopso_rl.report.utility_table`); their rows also join
   ``indicators.csv`` and ``final_indicators.csv``;
 - ``table.md``, ``table.tex``, ``table.csv``: Table 1 (final sets, mean ± std, best and
   second marks, rank-sum arrows of the reference algorithm against each other one);
@@ -27,7 +27,7 @@
 - ``summary.json``: every number above; ``index.html``: one page showing it all, with an
   interactive front per environment (plotly, its JavaScript in ``plotly.min.js``);
 - with ``videos=True``, ``videos/<env>/<algorithm>_trial<t>/``: videos of the extremes and the
-  knee of each algorithm's best trial (:mod:`omopso_rl.render`), played from the page.
+  knee of each algorithm's best trial (:mod:`omopso_rl.run.render`), played from the page.
 
 A corrupt run folder is skipped with a warning (and listed in summary.json and index.html);
 nothing under ``results_dir`` is changed.
@@ -42,17 +42,17 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..errors import UserError
-from ..locks import sibling_lock
-from ..opengl import check_opengl
-from ..outputs import REPORT_FOLDER, building, check_output, remove_leftovers, writing
-from ..render import Rendering, check_video_writer
-from ..statistics import REFERENCE_ALGORITHM, TESTS
+from ..analysis.summary import REFERENCE_ALGORITHM, TESTS
+from ..core.errors import UserError
+from ..core.opengl import check_opengl
+from ..jobs.locks import sibling_lock
+from ..run.outputs import REPORT_FOLDER, building, check_output, remove_leftovers, writing
+from ..run.render import Rendering, check_video_writer
 from .compute import ReportNumbers, compute
 from .figures import best_trial_fronts
 from .files import write_files
-from .loading import RunResult, StudyRuns, Warn, load_results, load_study, warn_stderr
-from .numbers import (
+from .index_page import write_index
+from .indicator_values import (
     HV_METHODS,
     RETURNS,
     evolution_curves,
@@ -60,7 +60,7 @@ from .numbers import (
     final_rows,
     indicator_rows,
 )
-from .page import write_index
+from .loading import RunResult, StudyRuns, Warn, load_results, load_study, warn_stderr
 from .provenance import provenance
 from .tables import (
     efficiency_markdown,

@@ -24,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..statistics import order_algorithms, order_environments
+from ..analysis.summary import order_algorithms, order_environments
 from .loading import RunResult
 
 FRACTIONS = (0.1, 0.25, 0.5, 1.0)

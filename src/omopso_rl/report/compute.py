@@ -13,15 +13,19 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import UserError
-from ..indicators import HV_REFERENCE_POINT, HVBounds, normalisation_bounds, reference_front
-from ..statistics import Observation, summarise
-from . import utility
+from ..analysis.indicators import (
+    HV_REFERENCE_POINT,
+    HVBounds,
+    normalisation_bounds,
+    reference_front,
+)
+from ..analysis.summary import Observation, summarise
+from ..core.errors import UserError
+from . import utility_table as utility
 from .budget import budget_fractions, round_points, run_costs
 from .figures import BAND, CENTRE, FRONT_SOURCE, best_trial_fronts
 from .format import returns_decimals
-from .loading import RunResult, StudyRuns, Warn, safe_name
-from .numbers import (
+from .indicator_values import (
     environment_bounds,
     evolution_curves,
     final_episodes,
@@ -31,6 +35,7 @@ from .numbers import (
     indicator_rows,
     sample_efficiency,
 )
+from .loading import RunResult, StudyRuns, Warn, safe_name
 
 Key = tuple[str, str, str]  # (env, algorithm, trial)
 
@@ -52,7 +57,7 @@ class ReportNumbers:
     utility_rows: list[tuple]  # EUM and cardinality of every final set
     observations: list[Observation]  # the final rows, as the statistics take them
     summary: dict  # Table 1: statistics, returns shown, HV normalisation
-    utility: dict  # Table 2 (:func:`~omopso_rl.report.utility.utility_summary`)
+    utility: dict  # Table 2 (:func:`~omopso_rl.report.utility_table.utility_summary`)
     curves: dict  # Figure 2's curves on the x axis asked for
     efficiency: list[dict]
     fractions: list[dict]

@@ -6,13 +6,13 @@ from pathlib import Path
 
 import numpy as np
 
-from ..plots import (
+from ..analysis.plots import (
     INDICATOR_LABELS,
     plot_critical_difference,
     plot_fronts_overlay,
     plot_indicator_evolution,
 )
-from ..statistics import Observation, order_algorithms
+from ..analysis.summary import Observation, order_algorithms
 from .loading import RunResult, safe_name
 
 FRONT_SOURCE = "best trial (highest final HV) of each algorithm"

@@ -15,16 +15,16 @@ from pathlib import Path
 
 import numpy as np
 
-from ..plots import display_name
-from ..render import Rendering
-from ..statistics import json_ready
-from . import utility
+from ..analysis.plots import display_name
+from ..analysis.summary import json_ready
+from ..run.render import Rendering
+from . import utility_table as utility
 from .budget import write_budget_tables
 from .compute import ReportNumbers
 from .figures import draw_figures
+from .index_page import write_index
 from .interactive import front_html, write_plotly_js
 from .loading import Warn, safe_name
-from .page import write_index
 from .provenance import write_provenance
 from .tables import (
     EFFICIENCY_FIELDS,

@@ -20,8 +20,8 @@ import plotly.graph_objects as go
 from plotly.offline import get_plotlyjs
 from plotly.subplots import make_subplots
 
-from ..plots import algorithm_styles_web, display_name
-from ..statistics import order_algorithms
+from ..analysis.plots import algorithm_styles_web, display_name
+from ..analysis.summary import order_algorithms
 from .format import returns_decimals
 
 EMPTY_CAPTION = (

@@ -6,9 +6,9 @@ from __future__ import annotations
 
 import html
 
-from ..indicators import HIGHER_IS_BETTER
-from ..plots import INDICATOR_LABELS, display_name
-from ..winner_tests import power_notes
+from ..analysis.indicators import HIGHER_IS_BETTER
+from ..analysis.plots import INDICATOR_LABELS, display_name
+from ..analysis.winner_tests import power_notes
 from .format import fixed, indicator_decimals, p_value
 
 WINNER_MARK = "†"

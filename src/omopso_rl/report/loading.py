@@ -11,10 +11,10 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import UserError
-from ..jobs import stored_identity
-from ..runfolder import find_runs, load_run, settings_conflict
-from ..testproblems import is_test_problem, maximised
+from ..core.errors import UserError
+from ..core.testproblems import is_test_problem, maximised
+from ..jobs.service import stored_identity
+from ..run.folder import find_runs, load_run, settings_conflict
 
 Warn = Callable[[str], None]
 

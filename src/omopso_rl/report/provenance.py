@@ -17,8 +17,8 @@ import shutil
 import time
 from pathlib import Path
 
-from ..plots import display_name
-from ..runner import package_versions
+from ..analysis.plots import display_name
+from ..run.runner import package_versions
 from .loading import RunResult
 
 PROVENANCE_FILE = "provenance.json"

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..plots import INDICATOR_LABELS, display_name
+from ..analysis.plots import INDICATOR_LABELS, display_name
 from . import format as fmt
 from . import legend
 from .legend import test_name

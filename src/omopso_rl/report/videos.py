@@ -8,9 +8,9 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import UserError
-from ..render import Rendering, knee_index, render_run
-from ..statistics import order_algorithms
+from ..analysis.summary import order_algorithms
+from ..core.errors import UserError
+from ..run.render import Rendering, knee_index, render_run
 from .loading import RunResult, Warn, safe_name, warn_stderr
 
 # Short clips that play in real time in a browser: one episode, 320x240, about 25 fps. The seed

@@ -14,7 +14,7 @@ import html
 from collections.abc import Iterable, Sequence
 from pathlib import Path
 
-from ..outputs import write_text_atomic
+from ..run.outputs import write_text_atomic
 
 INDEX = "index.html"
 VIEWPORT = "<meta name='viewport' content='width=device-width, initial-scale=1'>"

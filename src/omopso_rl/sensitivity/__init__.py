@@ -4,7 +4,7 @@
 problems (MO-Gymnasium ids and pymoo test problems by name), run budgets, parameters with their
 ranges, the method (Morris screening, or Sobol' indices) and its size, and the replicates. Every
 design point × replicate × problem × algorithm is one whole run, a job of
-:mod:`omopso_rl.jobs`: resumable after a kill with identical results, on the local pool or on
+:mod:`omopso_rl.jobs.service`: resumable after a kill with identical results, on the local pool or on
 Ray with identical results, with progress, in a folder that refuses other settings.
 
 The folder ``DIR`` holds ``sensitivity.json`` (its identity: every setting and the design's
@@ -21,13 +21,13 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .. import jobs
-from ..executors import Execution
-from ..outputs import SENSITIVITY_FOLDER
-from ..progress import JobsProgress
-from ..resources import spec_memory
+from ..core.resources import spec_memory
+from ..jobs import service as jobs
+from ..jobs.executors import Execution
+from ..jobs.progress import JobsProgress
+from ..run.outputs import SENSITIVITY_FOLDER
+from .file import Job, Parameter, Sensitivity, build, load, parse
 from .page import write_outputs
-from .settings import Job, Parameter, Sensitivity, build, load, parse
 
 MARKER = "sensitivity.json"
 BUDGET_COLUMNS = ("problem", "algorithm", "point", "replicate", *jobs.BUDGET_FIELDS)
@@ -52,7 +52,7 @@ def _budget_key(job: Job) -> dict:
     }
 
 
-# A sensitivity analysis's folder, for the job service (omopso_rl.jobs).
+# A sensitivity analysis's folder, for the job service (omopso_rl.jobs.service).
 FOLDER = jobs.FolderKind(
     MARKER, "sensitivity analysis", SENSITIVITY_FOLDER, "sensitivity", BUDGET_COLUMNS, _budget_key
 )
@@ -84,7 +84,7 @@ def run_sensitivity(
     progress: JobsProgress | None = None,
 ) -> jobs.JobsResult:
     """Run every job without a run folder in ``out``; analyse once every run is done (the
-    result's ``summary``). One process at a time: :func:`omopso_rl.jobs.run_folder`."""
+    result's ``summary``). One process at a time: :func:`omopso_rl.jobs.service.run_folder`."""
     all_jobs = sensitivity.jobs()
 
     def open_jobs(folder: Path) -> jobs.JobSet:

@@ -6,7 +6,7 @@
   replicates) on held-out returns where every run of the problem has them (training returns
   otherwise, e.g. on a test problem), as maximised objectives. Their union gives the HV bounds
   (best and worst value of each objective, points pulled down by diverged episodes left out;
-  reference point 1.1, :mod:`omopso_rl.indicators`) and the reference front for IGD+. The
+  reference point 1.1, :mod:`omopso_rl.analysis.indicators`) and the reference front for IGD+. The
   response of a design point is the mean over its replicates.
 - Indices: ``SALib.analyze.morris`` (μ, μ*, σ, μ*'s bootstrap confidence; with two or more
   replicates also the noise floor, the μ* that the runs' seed-to-seed noise alone would give:
@@ -24,11 +24,11 @@ from pathlib import Path
 import numpy as np
 from SALib.analyze import morris, sobol
 
-from ..indicators import bounded_hypervolume, igd_plus, non_dominated, reference_front
-from ..report.numbers import environment_bounds
-from ..runfolder import RunRecord, load_run
-from ..seeding import derive_seed
-from ..testproblems import maximised
+from ..analysis.indicators import bounded_hypervolume, igd_plus, non_dominated, reference_front
+from ..core.seeding import derive_seed
+from ..core.testproblems import maximised
+from ..report.indicator_values import environment_bounds
+from ..run.folder import RunRecord, load_run
 from .model import Job, Sensitivity
 
 RESPONSES = ("hv", "igd_plus")

@@ -11,8 +11,8 @@ from dataclasses import replace
 import numpy as np
 
 from ..algorithms.registry import make_algorithm
-from ..errors import UserError
-from ..settings import SETTINGS
+from ..core.errors import UserError
+from ..core.run_settings import SETTINGS
 from .model import Sensitivity
 
 

@@ -14,8 +14,8 @@ import warnings
 import numpy as np
 from SALib.sample import morris, sobol
 
-from ..errors import UserError
-from ..seeding import derive_seed
+from ..core.errors import UserError
+from ..core.seeding import derive_seed
 from .model import Sensitivity
 
 # The largest design and the most jobs an analysis may have: each design point is a whole run

@@ -1,7 +1,7 @@
 """The sensitivity figures: per problem, μ* against σ (Morris) and the indices as bars.
 
 Each is drawn for both responses (HV, IGD+) side by side and written as PNG and SVG under
-``figures/`` (:func:`~omopso_rl.plots.save_figure`).
+``figures/`` (:func:`~omopso_rl.analysis.plots.save_figure`).
 """
 
 from __future__ import annotations
@@ -13,10 +13,10 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from ..algorithms.registry import ALGORITHMS
-from ..plots import algorithm_colour, display_name, new_figure, save_figure
+from ..analysis.plots import algorithm_colour, display_name, new_figure, save_figure
 from ..report.loading import safe_name
 from .analysis import RESPONSES
-from .settings import Sensitivity
+from .file import Sensitivity
 
 RESPONSE_NAMES = {"hv": "HV", "igd_plus": "IGD+"}
 

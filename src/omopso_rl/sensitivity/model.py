@@ -18,9 +18,9 @@ from pathlib import Path
 import numpy as np
 
 from ..algorithms.registry import folder_name
-from ..runner import RunSpec
-from ..seeding import derive_seed
-from ..settings import recorded
+from ..core.run_settings import recorded
+from ..core.seeding import derive_seed
+from ..run.runner import RunSpec
 
 METHODS = ("morris", "sobol")
 ELEMENTS = {"start": 0, "low": 0, "end": 1, "high": 1}

@@ -29,13 +29,13 @@ from pathlib import Path
 import numpy as np
 
 from ..algorithms.registry import make_algorithm
-from ..outputs import write_text_atomic
-from ..plots import display_name
+from ..analysis.plots import display_name
+from ..analysis.summary import json_ready
 from ..report.webpage import SENSITIVITY_CSS, figure, files_list, head, note, write_page
-from ..statistics import json_ready
+from ..run.outputs import write_text_atomic
 from .analysis import RESPONSES, analyse, compute_responses, index_columns, main_effects
 from .figures import draw_figures
-from .settings import RUN_PARAMETERS, Sensitivity
+from .file import RUN_PARAMETERS, Sensitivity
 
 FILES = (
     "design.csv",

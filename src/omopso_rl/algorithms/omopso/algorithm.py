@@ -1,0 +1,260 @@
+"""OMOPSO (Sierra & Coello 2005) as a pymoo ``Algorithm``: the paper's, the classic and OMOPSO-RL+.
+
+One generation (the paper's Algorithm 1): every particle picks a leader by binary tournament on
+crowding distance, moves (``v = w·v + c1·r1·(pBest − x) + c2·r2·(L − x)``, ``x = x + v``,
+confined to the bounds), is mutated and evaluated; then the personal bests, the leaders (the
+non-dominated particles, cut by crowding distance), the ε-archive and the leaders' crowding
+distances are refreshed. The result (``algorithm.opt``, ``res.X`` / ``res.F``) is the ε-archive.
+
+Evaluations go through pymoo's evaluator only, ``pop_size`` per generation: ``("n_gen", G)``
+costs exactly ``G × pop_size`` evaluations, the initial swarm being generation 1. OMOPSO-RL+
+(``variant="plus"``) may give part of each generation's evaluations to local steps around
+archive members and to re-evaluations of archive members; its swarm is then smaller by as many.
+
+The settings are declared once, in :mod:`.omopso_settings`. Each choice that differs between
+the variants is resolved once at setup into a small component: the velocity rule (inertia,
+coefficients, constriction, velocity limit: :mod:`.velocity`), the mutation (:mod:`.mutation`),
+the crowding measure, the leaders' and the ε-archive's update (:mod:`.omopso_archive`), the
+local steps and the re-evaluations (:mod:`.member_evaluations`). One generation reads the same
+for all of them and branches on no setting.
+"""
+
+from __future__ import annotations
+
+import math
+from functools import partial
+from typing import Any
+
+import numpy as np
+from pymoo.core.algorithm import Algorithm
+from pymoo.core.population import Population
+from pymoo.core.problem import Problem
+from pymoo.termination.max_eval import MaximumFunctionCallTermination
+from pymoo.termination.max_gen import MaximumGenerationTermination
+from pymoo.util.display.multi import MultiObjectiveOutput
+
+from ...core.dominance import sanitize_objectives
+from ...core.errors import UserError
+from ...core.run_settings import DEFAULTS
+from .archive import ArchivePopulation, archive_rules, objectives, positions
+from .member_evaluations import member_evaluations
+from .mutation import mutation_of
+from .operators import binary_tournament, confine_to_bounds, update_personal_best
+from .parameters import (
+    ALGORITHM_KEYWORDS,
+    INERTIA_RULES,
+    MUTATIONS,
+    OPTIONS,
+    PLUS_ADDITIONS,
+    PLUS_KEPT,
+    VARIANT_DEFAULTS,
+    VARIANTS,
+    Coefficient,
+    OMOPSOParameters,
+    takes_options,
+)
+from .velocity import velocity_rule
+
+__all__ = [
+    "ALGORITHM_KEYWORDS",
+    "INERTIA_RULES",
+    "MUTATIONS",
+    "OMOPSO",
+    "PLUS_ADDITIONS",
+    "PLUS_KEPT",
+    "VARIANTS",
+    "VARIANT_DEFAULTS",
+    "ArchivePopulation",
+    "Coefficient",
+    "OMOPSOParameters",
+]
+
+
+class OMOPSO(Algorithm):
+    """OMOPSO over any bounded pymoo problem; ``res.X`` / ``res.F`` is the final ε-archive.
+
+    ``variant="paper"`` (the default) is OMOPSO-RL as in the paper: inertia 0.5 → 0.1, c1 = c2 =
+    1.5, polynomial mutation (probability 0.1, index 15), ε ``"auto"``, archive 100, leaders cut
+    to the swarm size. ``variant="classic"`` is Sierra & Coello's OMOPSO as jMetal implements it:
+    ``w ~ U[0.1, 0.5]``, ``c1, c2 ~ U[1.5, 2]``, non-uniform / uniform / no mutation on thirds of
+    the swarm (probability ``1 / n_var``, perturbation 0.5), ε = 0.0075, an unbounded ε-archive and
+    100 leaders. ``variant="plus"`` is OMOPSO-RL+ (docs/algorithm.md): the paper's variant with
+    the additions of :data:`PLUS_KEPT` switched on. The keyword options are the fields of
+    :class:`OMOPSOParameters`; any left ``None`` takes its variant's value. Other keywords
+    (``termination``, ``verbose``, ``callback``...) go to pymoo's ``Algorithm``.
+
+    State between generations: ``pop`` (the swarm), ``velocity``, ``personal_best``, ``leaders``
+    and ``leaders_crowding``, ``archive`` (= ``opt``, the ε-archive) and ``epsilon`` (the ε of the
+    last archive update).
+    """
+
+    @takes_options
+    def __init__(
+        self,
+        pop_size: int = DEFAULTS.pop_size,
+        variant: str = "paper",
+        *,
+        output=None,
+        **options: Any,
+    ) -> None:
+        settings = {key: value for key, value in options.items() if key in OPTIONS}
+        unknown = sorted(set(options) - set(settings) - ALGORITHM_KEYWORDS)
+        if unknown:
+            raise UserError(f"unknown OMOPSO option(s): {', '.join(unknown)}")
+        self._epsilon_archive: ArchivePopulation | None = None
+        keywords = {key: value for key, value in options.items() if key not in settings}
+        super().__init__(output=output or MultiObjectiveOutput(), **keywords)
+        self.parameters = OMOPSOParameters.for_variant(variant, pop_size, **settings)
+        self.pop_size = self.parameters.pop_size
+        self.velocity: np.ndarray | None = None
+        self.personal_best: Population | None = None
+        self.leaders: Population | None = None
+        self.leaders_crowding: np.ndarray | None = None
+        self.epsilon: np.ndarray | None = None
+        self.mutation_probability: float | None = None
+        self.initial_positions: np.ndarray | None = None
+
+    def start_from(self, X: np.ndarray) -> None:
+        """Start from the positions ``X`` (``pop_size`` rows) instead of a uniform draw of
+        its own (a paired study's shared population; ``initial_scale`` still applies)."""
+        self.initial_positions = np.array(X, dtype=float)
+
+    # pymoo's ``archive`` slot holds the ε-archive; its only other use (keeping every infill)
+    # does not apply to OMOPSO.
+    @property
+    def archive(self) -> ArchivePopulation | None:
+        """The ε-archive (a pymoo ``Population``), ``None`` before the first generation."""
+        return self._epsilon_archive
+
+    @archive.setter
+    def archive(self, value) -> None:
+        if value is not None and value is not self._epsilon_archive:
+            raise UserError("OMOPSO keeps its own ε-archive; it takes no 'archive' option")
+
+    # --- setup: every variant choice resolved once -------------------------------------------
+
+    def _setup(self, problem: Problem, **kwargs) -> None:
+        if not problem.has_bounds():
+            raise UserError("OMOPSO needs a problem with lower and upper bounds (xl, xu)")
+        params = self.parameters
+        self.xl, self.xu = (np.asarray(b, dtype=float) for b in problem.bounds())
+        epsilon = params.epsilon
+        if isinstance(epsilon, tuple) and len(epsilon) not in (1, problem.n_obj):
+            raise UserError(
+                f"epsilon has {len(epsilon)} values for a problem of {problem.n_obj} objectives"
+            )
+        p = params.mutation_probability
+        self.mutation_probability = 1.0 / problem.n_var if p is None else float(p)
+        capacity = params.leaders_capacity
+        self.leaders_capacity = params.swarm_size if capacity is None else capacity
+        self.crowding, self.leaders_update, self.archive_update = archive_rules(
+            params, problem.n_obj, problem.n_var, self.leaders_capacity
+        )
+        self.move = velocity_rule(params, self.xl, self.xu)
+        self.confine = partial(confine_to_bounds, xl=self.xl, xu=self.xu, rule=params.boundary)
+        self.mutate = mutation_of(params, self.xl, self.xu, self.mutation_probability)
+        self.local_steps, self.reevaluation = member_evaluations(
+            params, self.xl, self.xu, self.crowding, self.archive_update
+        )
+
+    # --- one generation ----------------------------------------------------------------------
+
+    def _initialize_infill(self) -> Population:
+        """The initial swarm (and the generation's other evaluations): uniform within bounds,
+        or within boxes shrunk around the centre (``initial_scale``)."""
+        rng, n = self.random_state, self.pop_size
+        X = self.initial_positions
+        if X is None:
+            X = self.xl + rng.random((n, self.problem.n_var)) * (self.xu - self.xl)
+        elif X.shape == (n, self.problem.n_var):
+            X = X.copy()
+        else:
+            raise UserError(f"initial positions of shape {X.shape}, not {(n, self.problem.n_var)}")
+        smallest, largest = self.parameters.initial_scale
+        if (smallest, largest) != (1.0, 1.0):
+            centre = (self.xl + self.xu) / 2
+            scales = rng.permutation(np.geomspace(smallest, largest, n))
+            X = centre + scales[:, None] * (X - centre)
+        return Population.new(X=X)
+
+    def _initialize_advance(self, infills: Population | None = None, **kwargs) -> None:
+        """Zero velocities, pBest = start, then the first leaders and ε-archive."""
+        assert infills is not None  # pymoo passes the evaluated initial swarm
+        swarm = infills[: self.parameters.swarm_size]
+        self.pop = swarm
+        self.velocity = np.zeros((len(swarm), self.problem.n_var))
+        self.personal_best = swarm.copy()
+        self.leaders = Population.empty()
+        self._epsilon_archive = ArchivePopulation.empty()
+        self._refresh(infills)
+
+    def _infill(self) -> Population:
+        """Leaders, velocities, positions, mutation (steps 1-4 of Algorithm 1); then the local
+        steps and re-evaluations of archive members (none unless OMOPSO-RL+ asks for them)."""
+        rng, n_var = self.random_state, self.problem.n_var
+        # set by _initialize_advance, before the first call
+        assert self.velocity is not None and self.leaders_crowding is not None
+        assert self._epsilon_archive is not None
+        X = positions(self.pop, n_var)
+        choice = binary_tournament(self.leaders_crowding, len(X), rng)
+        leader = positions(self.leaders, n_var)[choice]
+        update = self.n_iter - 1  # velocity updates so far, this one included
+        planned = self._planned_generations()
+        best = positions(self.personal_best, n_var)
+        V = self.move(self.velocity, X, best, leader, update, planned, rng)
+        X, self.velocity = self.confine(X + V, V)
+        X = self.mutate(X, update, planned, rng)
+        # Before any evaluation succeeded the archive is empty; the leaders stand in for it.
+        members = self._epsilon_archive if len(self._epsilon_archive) else self.leaders
+        steps = self.local_steps.propose(members, rng)
+        again = self.reevaluation.propose(members, rng)
+        return Population.new(X=np.concatenate([X, steps, again]))
+
+    def _advance(self, infills: Population | None = None, **kwargs) -> None:
+        """Absorb the evaluated generation (steps 6-9): personal bests, the local steps and
+        re-evaluations, then the leaders and the ε-archive."""
+        if infills is None:
+            raise ValueError("OMOPSO follows pymoo's ask-and-tell scheme: give it the infills")
+        n_swarm = self.parameters.swarm_size
+        n_offered = n_swarm + self.local_steps.n
+        swarm = infills[:n_swarm]
+        self.pop = swarm
+        assert self.personal_best is not None and self._epsilon_archive is not None
+        n_obj = self.problem.n_obj
+        replace = update_personal_best(
+            sanitize_objectives(objectives(swarm, n_obj)),
+            sanitize_objectives(objectives(self.personal_best, n_obj)),
+        )
+        self.personal_best[replace] = swarm[replace]
+        archive = self.local_steps.absorb(
+            infills[n_swarm:n_offered], self._epsilon_archive, self.epsilon
+        )
+        self._epsilon_archive = self.reevaluation.absorb(infills[n_offered:], archive, self.epsilon)
+        self._refresh(infills[:n_offered])
+
+    def _refresh(self, evaluated: Population) -> None:
+        """Leaders from old leaders ∪ the evaluated; the ε-archive offered the newly non-dominated."""
+        assert self.leaders is not None and self._epsilon_archive is not None
+        self.leaders, candidates = self.leaders_update.update(self.leaders, evaluated)
+        self.leaders_crowding = self.crowding(self.leaders)
+        self._epsilon_archive, self.epsilon = self.archive_update.offer(
+            self._epsilon_archive, candidates
+        )
+
+    def _set_optimum(self) -> None:
+        self.opt = self._epsilon_archive
+
+    def _planned_generations(self) -> float:
+        """Generations of the whole run (initial swarm included), for the schedules.
+
+        Exact for ``("n_gen", G)`` and ``("n_eval", N)``; for any other termination estimated
+        from its progress (``inf`` until it reports some, which holds the schedules at their
+        start).
+        """
+        termination = self.termination
+        if isinstance(termination, MaximumGenerationTermination):
+            return float(termination.n_max_gen)
+        if isinstance(termination, MaximumFunctionCallTermination):
+            return math.ceil(termination.n_max_evals / self.pop_size)
+        done, progress = self.n_iter - 1, getattr(termination, "perc", 0.0)
+        return done / progress if progress > 0 else math.inf

@@ -1,0 +1,148 @@
+"""OMOPSO's leaders and ε-archive as pymoo populations, with their rules chosen at setup.
+
+The array work is :mod:`omopso_rl.core.dominance`'s; here it is applied to populations: the crowding
+measure (NSGA-II's or the special crowding distance), the leaders' update (capacity, measure)
+and the ε-archive's update (ε fixed or ``"auto"``, box or additive dominance, capacity,
+measure), each resolved once from the settings.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from pymoo.core.population import Population
+
+from ...core.dominance import CROWDING_MEASURES, CrowdingMeasure, crowding, sanitize_objectives
+from .archive_updates import auto_epsilon, update_epsilon_archive, update_leaders
+from .parameters import OMOPSOParameters
+
+
+class ArchivePopulation(Population):
+    """The ε-archive as a pymoo ``Population``.
+
+    pymoo's ``Algorithm.advance`` offers every generation's infills to ``algorithm.archive.add``;
+    OMOPSO's archive admits solutions only through the ε-archive update, so ``add`` leaves it as
+    it is.
+    """
+
+    def add(self, solutions) -> ArchivePopulation:
+        return self
+
+
+def objectives(population: Population, n_obj: int) -> np.ndarray:
+    return population.get("F").reshape(len(population), n_obj).astype(float)
+
+
+def positions(population: Population, n_var: int) -> np.ndarray:
+    return population.get("X").reshape(len(population), n_var).astype(float)
+
+
+@dataclass(frozen=True)
+class Crowding:
+    """The crowding of a population's members by one measure (failed rows worst)."""
+
+    measure: CrowdingMeasure | None
+    n_obj: int
+    n_var: int
+
+    def __call__(self, members: Population) -> np.ndarray:
+        F = sanitize_objectives(objectives(members, self.n_obj))
+        return crowding(F, positions(members, self.n_var), self.measure)
+
+
+@dataclass(frozen=True)
+class AutoEpsilon:
+    """ε = ``fraction`` × each objective's range over the rows offered (and the archive)."""
+
+    fraction: float
+
+    def __call__(self, F: np.ndarray) -> np.ndarray:
+        return auto_epsilon(F, self.fraction)
+
+
+@dataclass(frozen=True)
+class FixedEpsilon:
+    """The same ε at every update (one value, or one per objective)."""
+
+    value: float | tuple[float, ...] | np.ndarray
+
+    def __call__(self, F: np.ndarray) -> np.ndarray:
+        return np.broadcast_to(np.asarray(self.value, dtype=float), (np.shape(F)[1],)).copy()
+
+
+@dataclass(frozen=True)
+class Leaders:
+    """The leaders' update: the non-dominated rows of old leaders ∪ the evaluated."""
+
+    capacity: float
+    crowding: Crowding
+
+    def update(self, leaders: Population, evaluated: Population) -> tuple[Population, Population]:
+        """The new leaders, and the newly evaluated among the non-dominated before the cut."""
+        c = self.crowding
+        pool = Population.merge(leaders, evaluated)
+        kept, non_dominated = update_leaders(
+            objectives(pool, c.n_obj), self.capacity, positions(pool, c.n_var), c.measure
+        )
+        return pool[kept], pool[non_dominated[non_dominated >= len(pool) - len(evaluated)]]
+
+
+@dataclass(frozen=True)
+class EpsilonArchive:
+    """The ε-archive's update: ε per update, the dominance rule, capacity and crowding."""
+
+    epsilon: AutoEpsilon | FixedEpsilon
+    capacity: float
+    rule: str
+    crowding: Crowding
+
+    def offer(
+        self, archive: Population, candidates: Population
+    ) -> tuple[ArchivePopulation, np.ndarray]:
+        """The archive after ``candidates`` were offered one by one, and the ε it used."""
+        n_obj, n_var = self.crowding.n_obj, self.crowding.n_var
+        archive_F, candidate_F = objectives(archive, n_obj), objectives(candidates, n_obj)
+        epsilon = self.epsilon(np.concatenate([archive_F, candidate_F]))
+        kept = update_epsilon_archive(
+            archive_F,
+            positions(archive, n_var),
+            candidate_F,
+            positions(candidates, n_var),
+            epsilon,
+            self.capacity,
+            self.rule,
+            self.crowding.measure,
+        )
+        merged = Population.merge(archive, candidates)
+        return merged[kept].view(ArchivePopulation), epsilon
+
+    def recheck(self, archive: Population, epsilon: np.ndarray) -> ArchivePopulation:
+        """The archive's members offered again, to an empty archive, with the same ε (after
+        their returns changed)."""
+        n_obj, n_var = self.crowding.n_obj, self.crowding.n_var
+        kept = update_epsilon_archive(
+            np.empty((0, n_obj)),
+            np.empty((0, n_var)),
+            objectives(archive, n_obj),
+            positions(archive, n_var),
+            epsilon,
+            self.capacity,
+            self.rule,
+            self.crowding.measure,
+        )
+        return archive[kept].view(ArchivePopulation)
+
+
+def archive_rules(
+    params: OMOPSOParameters, n_obj: int, n_var: int, leaders_capacity: float
+) -> tuple[Crowding, Leaders, EpsilonArchive]:
+    """The crowding, the leaders' and the ε-archive's update of ``params``."""
+    measure = Crowding(CROWDING_MEASURES[params.crowding], n_obj, n_var)
+    epsilon = (
+        AutoEpsilon(params.epsilon_fraction)
+        if isinstance(params.epsilon, str)
+        else FixedEpsilon(params.epsilon)
+    )
+    archive = EpsilonArchive(epsilon, params.archive_capacity, params.epsilon_rule, measure)
+    return measure, Leaders(leaders_capacity, measure), archive

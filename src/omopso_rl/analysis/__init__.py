@@ -1,0 +1,1 @@
+"""What is measured of fronts and told of samples: indicators, statistics, tests, plots."""

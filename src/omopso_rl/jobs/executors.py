@@ -1,0 +1,483 @@
+"""Where a study's jobs run: a local process pool (the default) or a Ray cluster.
+
+Both run one job per worker at a time and hand every outcome back to the driver, which alone
+writes run folders. A job's result depends only on its :class:`~omopso_rl.run.runner.RunSpec`, so
+a study gives the same results on either executor and with any number of workers.
+
+A job that raises is returned as a :class:`JobFailure`, is not retried, and does not stop the
+others. A worker process that dies (the kernel's OOM killer, a ``kill -9``) is a system
+failure: its job is retried, up to ``max_retries`` times. Locally a dead worker breaks the
+whole pool, so every job running in it is lost with it; the pool is replaced and all of them
+are run again (a job lost twice then runs alone, so that it cannot take others down with it
+again, and has the memory of the machine to itself). On Ray, Ray's own task retries do this
+(``max_retries``; application errors are never retried). When the driver is interrupted
+(Ctrl-C, SIGTERM) the workers are terminated before it exits; a worker whose driver was
+killed outright (SIGKILL) notices that its parent is gone and exits too.
+
+A job may report its progress with :func:`report_progress` (the runner's per-generation
+row); the executor hands each report to the driver's ``progress(item, payload)``.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+import signal
+import socket
+import sys
+import threading
+import traceback
+from collections import deque
+from collections.abc import Callable, Iterable, Iterator
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
+from dataclasses import dataclass
+from typing import Any
+
+from ..core.errors import UserError
+from ..core.resources import cap_workers, fitting_workers, format_bytes
+
+EXECUTORS = ("local", "ray")
+# Thread pools of numerical libraries: one thread per job, since jobs already fill the cores.
+_SINGLE_THREAD = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
+# Times a job lost with its worker is run again before it is reported as failed.
+MAX_RETRIES = 2
+# Seconds between the driver's looks at progress reports while jobs run.
+POLL_SECONDS = 0.5
+# Seconds to wait for a Ray cluster's address to answer before giving up.
+CONNECT_TIMEOUT = 5.0
+
+
+@dataclass(frozen=True)
+class JobFailure:
+    """A job that did not return: its error on one line, and the full traceback."""
+
+    error: str
+    traceback: str = ""
+
+
+# In a worker: where progress reports go (a queue-like object with put_nowait) and the token
+# of the job running now.
+_SINK = None
+_TOKEN = None
+
+
+def report_progress(payload: Any) -> None:
+    """Send ``payload`` (small, picklable) to the driver as progress of the job running here."""
+    if _SINK is None or _TOKEN is None:
+        return
+    try:
+        put = getattr(_SINK, "put_nowait", None) or _SINK.put
+        put((_TOKEN, payload))
+    except Exception:  # progress is best effort: a full or closed channel never fails a job
+        pass
+
+
+def call_job(function: Callable[[Any], Any], item: Any, token: Any = None, sink=None) -> Any:
+    """``function(item)``, with an exception turned into a :class:`JobFailure`.
+
+    ``token`` labels this job's progress reports; ``sink`` receives them (if not set already
+    by the worker's initializer).
+    """
+    global _SINK, _TOKEN
+    _TOKEN = token
+    if sink is not None:
+        _SINK = sink
+    try:
+        return function(item)
+    except Exception as error:  # a failing job is reported, never raised in a worker
+        message = f"{type(error).__name__}: {error}".splitlines()[0]
+        return JobFailure(error=message, traceback=traceback.format_exc())
+    finally:
+        _TOKEN = None
+
+
+def _watch_parent(parent: int) -> None:
+    """Exit this worker once the process that started it is gone (its driver was killed)."""
+    while True:
+        threading.Event().wait(1.0)
+        if os.getppid() != parent:
+            os._exit(1)
+
+
+def _init_worker(parent: int, sink=None) -> None:
+    global _SINK
+    # Ctrl-C reaches the whole process group; the driver alone handles it and stops the pool.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    threading.Thread(target=_watch_parent, args=(parent,), daemon=True).start()
+    _SINK = sink
+
+
+def _single_thread_environment() -> None:
+    for name in _SINGLE_THREAD:
+        os.environ.setdefault(name, "1")
+
+
+class LocalExecutor:
+    """A pool of ``workers`` processes (``spawn``: safe with MuJoCo and threads)."""
+
+    name = "local"
+
+    def __init__(self, workers: int | None = None, max_retries: int = MAX_RETRIES) -> None:
+        self.workers = int(workers or os.cpu_count() or 1)
+        self.max_retries = int(max_retries)
+        self._pool = None
+        self._events = None
+
+    def _start(self):
+        _single_thread_environment()
+        context = multiprocessing.get_context("spawn")
+        # A SimpleQueue writes at put(): a job's reports are in the pipe before its result.
+        self._events = context.SimpleQueue()
+        self._pool = ProcessPoolExecutor(
+            max_workers=self.workers,
+            mp_context=context,
+            initializer=_init_worker,
+            initargs=(os.getpid(), self._events),
+        )
+        return self._pool
+
+    def worker_pids(self) -> list[int]:
+        """The process ids of the pool's workers (started so far)."""
+        processes = getattr(self._pool, "_processes", None) or {}
+        return sorted(processes)
+
+    def _drain(self, progress, items: dict) -> None:
+        events = self._events
+        if events is None:
+            return
+        try:
+            while not events.empty():
+                token, payload = events.get()
+                if progress is not None and token in items:
+                    progress(items[token], payload)
+        except (OSError, EOFError, ValueError):  # the pool broke meanwhile: reports are lost
+            return
+
+    def map_unordered(
+        self,
+        function: Callable[[Any], Any],
+        items: Iterable[Any],
+        started=None,
+        progress=None,
+        lost=None,
+    ) -> Iterator[tuple[Any, Any]]:
+        """Yield ``(item, function(item) or JobFailure)`` as jobs finish, ``workers`` at a time.
+
+        ``started(item)`` is called when a job is handed to a worker, ``progress(item,
+        payload)`` for each report of a running job, and ``lost(item, losses)`` when a job was
+        lost with a worker and will be run again.
+        """
+        queue = deque(enumerate(items))
+        losses: dict[int, int] = {}
+        running: dict = {}  # future -> (token, item)
+        by_token: dict[int, Any] = {}
+        alone = False  # a job lost twice runs with no other
+        pool = self._pool or self._start()
+        while queue or running:
+            # A worker that died since the last wait may have broken the pool before any of its
+            # futures says so: submit() then raises, and the job stays first in the queue.
+            refused = False
+            while queue and len(running) < self.workers and not alone:
+                token, item = queue[0]
+                if losses.get(token, 0) >= 2:
+                    if running:
+                        break
+                    alone = True
+                try:
+                    future = pool.submit(call_job, function, item, token)
+                except BrokenProcessPool:
+                    refused = True
+                    break
+                queue.popleft()
+                running[future] = (token, item)
+                by_token[token] = item
+                if started is not None:
+                    started(item)
+            done: set[Future] = set()
+            if not refused:
+                done, _ = wait(running, timeout=POLL_SECONDS, return_when=FIRST_COMPLETED)
+            self._drain(progress, by_token)
+            broken: list[tuple[int, Any]] = []
+            for future in done:
+                token, item = running.pop(future)
+                try:
+                    outcome = future.result()
+                except BrokenProcessPool:
+                    broken.append((token, item))
+                    continue
+                by_token.pop(token, None)
+                alone = False
+                yield item, outcome
+            if not broken and not refused:
+                continue
+            # A dead worker breaks the pool: every job still running in it is lost as well.
+            for future, (token, item) in list(running.items()):
+                try:
+                    outcome = future.result()
+                except BrokenProcessPool:
+                    broken.append((token, item))
+                    continue
+                by_token.pop(token, None)
+                yield item, outcome
+            running.clear()
+            alone = False
+            self.close()
+            pool = self._start()
+            again = []
+            for token, item in sorted(broken, key=lambda pair: pair[0]):
+                losses[token] = losses.get(token, 0) + 1
+                by_token.pop(token, None)
+                if losses[token] > self.max_retries:
+                    yield (
+                        item,
+                        JobFailure(
+                            f"a worker process died while running this job ({losses[token]} times; "
+                            "out of memory?); not retried"
+                        ),
+                    )
+                    continue
+                again.append((token, item))
+                if lost is not None:
+                    lost(item, losses[token])
+            queue.extendleft(reversed(again))
+
+    def close(self) -> None:
+        """Stop the pool now, terminating jobs still running."""
+        pool, self._pool = self._pool, None
+        events, self._events = self._events, None
+        if pool is None:
+            return
+        processes = list(getattr(pool, "_processes", {}).values())
+        pool.shutdown(wait=False, cancel_futures=True)
+        for process in processes:  # the standard pool has no public way to stop a running job
+            if process.is_alive():
+                process.terminate()
+        for process in processes:
+            process.join(timeout=5)
+            if process.is_alive():
+                process.kill()
+        if events is not None:
+            events.close()
+
+    def __enter__(self) -> LocalExecutor:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+def _ray():
+    try:
+        import ray
+    except ImportError:
+        raise UserError(
+            "the ray executor needs Ray: pip install 'omopso-rl[ray]' (or: pip install 'ray[default]')"
+        ) from None
+    return ray
+
+
+def check_reachable(address: str, timeout: float = CONNECT_TIMEOUT) -> None:
+    """Raise a one-line UserError unless something answers at the Ray address ``address``
+    (``HOST:PORT`` or ``ray://HOST:PORT``) within ``timeout`` seconds.
+
+    ``ray.init`` retries an address where nothing listens for minutes, printing Ray's own log
+    lines; this look comes first. ``auto`` and ``local`` are left to Ray.
+    """
+    if address in ("auto", "local"):
+        return
+    host, sep, port = address.split("://", 1)[-1].rpartition(":")
+    if not sep or not host or not port.isdigit():
+        raise UserError(f"a Ray address is HOST:PORT, ray://HOST:PORT or auto, not {address!r}")
+    try:
+        socket.create_connection((host.strip("[]"), int(port)), timeout=timeout).close()
+    except (OSError, OverflowError, ValueError) as error:
+        reason = getattr(error, "strerror", None) or str(error) or type(error).__name__
+        raise UserError(
+            f"cannot reach the Ray cluster at {address} ({reason}, within {timeout:g} s); "
+            "start it (ray start --head) or check the address"
+        ) from None
+
+
+class RayExecutor:
+    """Each job a Ray task on a local instance (``address=None``) or an existing cluster."""
+
+    name = "ray"
+
+    def __init__(
+        self,
+        workers: int | None = None,
+        address: str | None = None,
+        max_retries: int = MAX_RETRIES,
+        connect_timeout: float = CONNECT_TIMEOUT,
+    ) -> None:
+        self.ray = _ray()
+        self.address = address
+        self._started = False
+        _single_thread_environment()
+        if not self.ray.is_initialized():
+            options: dict[str, Any] = {"include_dashboard": False, "log_to_driver": False}
+            if address is None:
+                options["num_cpus"] = int(workers or os.cpu_count() or 1)
+            else:
+                check_reachable(address, connect_timeout)
+            try:
+                self.ray.init(address=address, **options)
+            except ConnectionError as error:
+                raise UserError(f"cannot reach the Ray cluster at {address}: {error}") from None
+            self._started = True
+        cpus = int(self.ray.cluster_resources().get("CPU", 1))
+        self.workers = int(workers or cpus)
+        # A worker that dies is retried by Ray (max_retries); a job's own exception is caught
+        # by call_job and returned, and never retried (retry_exceptions=False).
+        self.max_retries = int(max_retries)
+        self._task = self.ray.remote(
+            num_cpus=1, max_retries=self.max_retries, retry_exceptions=False
+        )(call_job)
+        self._refs: dict = {}
+        self._events = None
+
+    def _sink(self):
+        if self._events is None:
+            from ray.util.queue import Queue
+
+            self._events = Queue(maxsize=10_000)
+        return self._events
+
+    def _drain(self, progress, items: dict) -> None:
+        if self._events is None:
+            return
+        try:
+            reports = self._events.get_nowait_batch(self._events.qsize())
+        except Exception:  # nothing, or the queue's actor is gone: progress is best effort
+            return
+        for token, payload in reports:
+            if token in items:
+                progress(items[token], payload)
+
+    def map_unordered(
+        self,
+        function: Callable[[Any], Any],
+        items: Iterable[Any],
+        started=None,
+        progress=None,
+        lost=None,
+    ) -> Iterator[tuple[Any, Any]]:
+        """As :meth:`LocalExecutor.map_unordered`, the jobs being Ray tasks (Ray retries lost
+        ones itself, so ``lost`` is never called)."""
+        ray = self.ray
+        queue = deque(enumerate(items))
+        running = self._refs
+        by_token: dict[int, Any] = {}
+        sink = self._sink() if progress is not None else None
+        while queue or running:
+            while queue and len(running) < self.workers:
+                token, item = queue.popleft()
+                running[self._task.remote(function, item, token, sink)] = (token, item)
+                by_token[token] = item
+                if started is not None:
+                    started(item)
+            done, _ = ray.wait(list(running), num_returns=1, timeout=POLL_SECONDS)
+            if progress is not None:
+                self._drain(progress, by_token)
+            for ref in done:
+                token, item = running.pop(ref)
+                by_token.pop(token, None)
+                try:
+                    result = ray.get(ref)
+                except Exception as error:  # the task's worker died more than max_retries times
+                    result = JobFailure(f"{type(error).__name__}: {error}".splitlines()[0])
+                yield item, result
+
+    def close(self) -> None:
+        """Cancel running tasks and, if this executor started Ray, stop it."""
+        for ref in list(self._refs):
+            try:
+                self.ray.cancel(ref, force=True)
+            except Exception:  # already finished or gone
+                pass
+        self._refs.clear()
+        if self._events is not None:
+            try:
+                self._events.shutdown()
+            except Exception:  # already gone with the cluster
+                pass
+            self._events = None
+        if self._started:
+            self.ray.shutdown()
+            self._started = False
+
+    def __enter__(self) -> RayExecutor:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+def make_executor(name: str, workers: int | None = None, address: str | None = None):
+    """The executor ``name`` (``local`` or ``ray``) with ``workers`` parallel jobs."""
+    if name == "local":
+        if address is not None:
+            raise UserError("--address is for the ray executor; add --executor ray")
+        return LocalExecutor(workers)
+    if name == "ray":
+        return RayExecutor(workers, address)
+    raise UserError(f"unknown executor {name!r}; choose one of {', '.join(EXECUTORS)}")
+
+
+# --------------------------------------------------------------------------------------------
+# Where a folder's jobs run: the [execution] table of a study or sensitivity file
+
+
+@dataclass(frozen=True)
+class Execution:
+    """Where and how wide a folder's jobs run (never part of a result): the executor, the
+    parallel jobs (None: all cores, or the cluster's) and a Ray cluster's address."""
+
+    executor: str = "local"
+    workers: int | None = None
+    address: str | None = None
+
+    def workers_for(self, pending: int, job_memory: Callable[[], int]) -> int | None:
+        """The parallel jobs: as asked, but on this machine no more than its cores, the
+        ``pending`` jobs and the jobs of ``job_memory()`` bytes (the largest) that fit in
+        memory; on a cluster its own resources decide."""
+        if self.address is not None:
+            return self.workers
+        return capped_workers(self.workers, pending, job_memory())
+
+    def start(self, pending: int, job_memory: Callable[[], int]):
+        """A new executor for ``pending`` jobs (:meth:`workers_for`)."""
+        return make_executor(self.executor, self.workers_for(pending, job_memory), self.address)
+
+
+def check_execution(source: str, execution: dict) -> tuple[str, int | None]:
+    """``[execution]``: a known executor, an address only for Ray, at least one worker; the
+    executor and the workers (None: all cores)."""
+    executor = execution.get("executor", "local")
+    if executor not in EXECUTORS:
+        raise UserError(f"{source}: unknown executor {executor!r}; choose one of local, ray")
+    if executor == "local" and execution.get("address") is not None:
+        raise UserError(f'{source}: an address is for the ray executor; set executor = "ray"')
+    workers = execution.get("workers")
+    if workers is not None and workers < 1:
+        raise UserError(f"{source}: execution.workers must be at least 1, got {workers}")
+    return executor, workers
+
+
+def capped_workers(workers: int | None, pending: int, per_job: int) -> int:
+    """Parallel jobs on this machine: ``workers`` (None: all cores), but no more than its
+    cores, the ``pending`` jobs and the jobs of ``per_job`` bytes that fit in memory (said
+    in one line when capped)."""
+    workers, note = cap_workers(workers, "workers")
+    workers = min(workers, pending)
+    fitting = fitting_workers(per_job, workers)
+    if fitting < workers:
+        note = (
+            f"workers: {workers} capped to {fitting}, as many jobs of about "
+            f"{format_bytes(per_job)} as fit in memory"
+        )
+        workers = fitting
+    if note:
+        print(f"omopso-rl: note: {note}", file=sys.stderr)
+    return workers

@@ -1,0 +1,450 @@
+"""Writing and reading run folders (format: docs/run-folder.md).
+
+A folder is written whole or not at all: it is built under a temporary name beside its
+destination and renamed into place once every file is written.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import shutil
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..analysis.plots import plot_front
+from ..core.errors import UserError
+from ..core.policies import OPTIONAL_FIELDS, PolicySpec
+from ..core.run_settings import ENVIRONMENT_SETTINGS
+from ..core.testproblems import DECISION_VECTOR
+from ..evaluation import DEFAULT_ENGINE, EvaluationSettings
+from .config import RunConfig, read_config
+from .outputs import (  # what a run folder holds is declared with the other folders' kinds
+    PARTIAL_MARK,
+    RUN_FILES,
+    RUN_FOLDER,
+    check_output,
+    move_into_place,
+    writing,
+)
+
+HISTORY_COLUMNS = (
+    "generation",
+    "evaluations",
+    "episodes",
+    "steps",
+    "diverged",
+    "wall_time_s",
+    "front_size",
+)
+HELD_OUT_FILE = "held_out.csv"  # present when config.json has a "held_out" entry
+
+
+@dataclass
+class RunRecord:
+    """A run as it lies on disk (or as it is about to be written)."""
+
+    config: dict
+    objective_names: list[str]
+    front: np.ndarray  # (k, m) reward units
+    weights: np.ndarray  # (k, n_var)
+    policy: PolicySpec | None  # None: decision vectors of a test problem
+    history: dict[str, np.ndarray]  # columns of history.csv
+    history_fronts: dict[int, np.ndarray] = field(default_factory=dict)  # generation -> (k_g, m)
+    path: Path | None = None
+    held_out: np.ndarray | None = None  # (k, m) held-out mean returns, rows as in front
+
+    @property
+    def env_id(self) -> str:
+        return self.config["env_id"]
+
+    @property
+    def algorithm(self) -> str:
+        return self.config["algorithm"]
+
+    @property
+    def trial(self) -> int | None:
+        return self.config.get("trial")
+
+    def evaluation_settings(
+        self,
+        episodes: int,
+        engine: str | None = None,
+        workers: int = 1,
+        max_episode_steps: int | None = None,
+    ) -> EvaluationSettings:
+        """Settings that evaluate this run's policies as the run did (its episode cap, its
+        discount and its policy architecture, whatever algorithm trained them) on ``engine``
+        (default: the default engine)."""
+        assert self.policy is not None, "a test problem's run has no policies to evaluate"
+        return RunConfig.of(self.config).evaluation_settings(
+            episodes=episodes,
+            engine=engine or DEFAULT_ENGINE,
+            workers=workers,
+            max_episode_steps=max_episode_steps,
+            policy=self.policy,
+        )
+
+
+def _write_csv(path: Path, header: list[str], rows) -> None:
+    with open(path, "w", newline="") as handle:
+        writer = csv.writer(handle)
+        writer.writerow(header)
+        writer.writerows(rows)
+
+
+def _fmt(values) -> list[str]:
+    return [repr(float(v)) for v in values]
+
+
+def _config_text(config: dict) -> str:
+    # Strict JSON: a non-finite number in a config is a bug, never written as -Infinity.
+    return json.dumps(config, indent=2, allow_nan=False) + "\n"
+
+
+def place_held_out(config: dict, info: dict) -> dict:
+    """``config`` with its ``held_out`` entry set to ``info``, always at the same place.
+
+    The entry goes just before ``study`` (which a study adds once the run is back), or last:
+    a run folder gets the same config.json whether a run or ``omopso-rl held-out`` wrote it.
+    """
+    rest = {k: v for k, v in config.items() if k != "held_out"}
+    placed: dict = {}
+    for key, value in rest.items():
+        if key == "study":
+            placed["held_out"] = info
+        placed[key] = value
+    placed.setdefault("held_out", info)
+    return placed
+
+
+def _replace_file(path: Path, write) -> None:
+    """Write ``path`` atomically: ``write(handle)`` into a temporary file, then rename it."""
+    temporary = path.with_name(f".{path.name}{PARTIAL_MARK}{os.getpid()}")
+    try:
+        with open(temporary, "w", newline="") as stream:
+            write(stream)
+            stream.flush()
+            os.fsync(stream.fileno())
+        os.replace(temporary, path)
+    except BaseException:
+        temporary.unlink(missing_ok=True)
+        raise
+
+
+def _write_held_out_csv(stream, names: list[str], returns: np.ndarray) -> None:
+    writer = csv.writer(stream)
+    writer.writerow(names)
+    writer.writerows(_fmt(row) for row in returns)
+
+
+def update_held_out(path: str | Path, record: RunRecord, returns: np.ndarray, info: dict) -> None:
+    """Give the existing run folder ``path`` (read as ``record``) held-out returns.
+
+    Each file is replaced atomically, in an order that never leaves config.json describing
+    held-out returns that ``held_out.csv`` does not hold: an older entry is taken out first,
+    ``held_out.csv`` written next, and the new entry put in last.
+    """
+    path = Path(path)
+    returns = np.asarray(returns, dtype=np.float64)
+    if returns.shape != record.front.shape:
+        raise ValueError(
+            f"held-out returns {returns.shape} do not match front {record.front.shape}"
+        )
+    config = record.config
+    if "held_out" in config:
+        config = {k: v for k, v in config.items() if k != "held_out"}
+        _replace_file(path / "config.json", lambda s: s.write(_config_text(config)))
+    names = list(record.objective_names)
+    _replace_file(path / HELD_OUT_FILE, lambda s: _write_held_out_csv(s, names, returns))
+    config = place_held_out(config, info)
+    _replace_file(path / "config.json", lambda s: s.write(_config_text(config)))
+    record.config, record.held_out = config, returns
+
+
+def _save_policies(path: Path, record: RunRecord, spec: PolicySpec) -> None:
+    np.savez(
+        path,
+        weights=np.asarray(record.weights, dtype=np.float64),
+        objectives=np.asarray(record.front, dtype=np.float64),
+        obs_dim=spec.obs_dim,
+        action_type=spec.action_type,
+        action_dim=spec.action_dim,
+        hidden=np.asarray(spec.hidden, dtype=np.int64),
+        activation=spec.activation,
+        action_low=np.asarray(spec.action_low, dtype=np.float64),
+        action_high=np.asarray(spec.action_high, dtype=np.float64),
+        env_id=record.config["env_id"],
+        **spec_options(spec),
+    )
+
+
+def write_run(path: str | Path, record: RunRecord, force: bool = False) -> Path:
+    """Write ``record`` as a run folder at ``path``, atomically.
+
+    An existing folder is refused unless ``force``, and even then unless it is a run folder
+    (:func:`omopso_rl.run.outputs.check_output`); it is replaced only once the new folder is
+    complete. A failure to write (disk full, no permission) is a one-line UserError and leaves
+    nothing behind.
+    """
+    path = check_output(path, RUN_FOLDER, force)
+    with writing(path):
+        return _write_run(path, record)
+
+
+def _write_run(path: Path, record: RunRecord) -> Path:
+    config_text = _config_text(record.config)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    partial = Path(tempfile.mkdtemp(prefix=f".{path.name}{PARTIAL_MARK}", dir=path.parent))
+    try:
+        names = list(record.objective_names)
+        (partial / "config.json").write_text(config_text)
+        _write_csv(partial / "front.csv", names, (_fmt(r) for r in record.front))
+        if record.held_out is not None:
+            with open(partial / HELD_OUT_FILE, "w", newline="") as handle:
+                _write_held_out_csv(handle, names, record.held_out)
+        spec = record.policy
+        if spec is None:  # a test problem's decision vectors (omopso_rl.core.testproblems)
+            np.savez(
+                partial / "policies.npz",
+                weights=np.asarray(record.weights, dtype=np.float64),
+                objectives=np.asarray(record.front, dtype=np.float64),
+                kind=DECISION_VECTOR,
+                env_id=record.config["env_id"],
+            )
+        else:
+            _save_policies(partial / "policies.npz", record, spec)
+        columns = [record.history[c] for c in HISTORY_COLUMNS]
+        _write_csv(
+            partial / "history.csv",
+            list(HISTORY_COLUMNS),
+            (
+                [int(g), int(e), int(p), int(s), int(d), repr(float(t)), int(k)]
+                for g, e, p, s, d, t, k in zip(*columns, strict=True)
+            ),
+        )
+        _write_csv(
+            partial / "history_fronts.csv",
+            ["generation", *names],
+            ([int(g), *_fmt(row)] for g, front in record.history_fronts.items() for row in front),
+        )
+        title = f"{record.config['algorithm']} on {record.config['env_id']}"
+        plot_front(record.front, names, partial / "front.png", title=title)
+        for child in partial.iterdir():
+            with open(child, "rb") as handle:
+                os.fsync(handle.fileno())
+        move_into_place(partial, path)
+    except BaseException:
+        shutil.rmtree(partial, ignore_errors=True)
+        raise
+    return path
+
+
+def copy_run(source: str | Path, path: str | Path, config: dict) -> Path:
+    """Copy the run folder ``source`` to ``path`` (which must not exist yet), atomically, with
+    ``config`` as its config.json; every other file is copied byte for byte."""
+    source, path = Path(source), Path(path)
+    config_text = _config_text(config)
+    with writing(path):
+        path.parent.mkdir(parents=True, exist_ok=True)
+        partial = Path(tempfile.mkdtemp(prefix=f".{path.name}{PARTIAL_MARK}", dir=path.parent))
+        try:
+            for child in sorted(source.iterdir()):
+                if child.is_file() and child.name != "config.json":
+                    shutil.copyfile(child, partial / child.name)
+            (partial / "config.json").write_text(config_text)
+            for child in partial.iterdir():
+                with open(child, "rb") as handle:
+                    os.fsync(handle.fileno())
+            move_into_place(partial, path)
+        except BaseException:
+            shutil.rmtree(partial, ignore_errors=True)
+            raise
+    return path
+
+
+def spec_options(spec: PolicySpec) -> dict:
+    """The optional policy fields that differ from the paper's policy (none for it)."""
+    return {key: value for key, value in spec.to_dict().items() if key in OPTIONAL_FIELDS}
+
+
+def _read_csv(path: Path) -> tuple[list[str], np.ndarray]:
+    """Header and body of one of the folder's CSV files; every value a finite real number."""
+    with open(path, newline="") as handle:
+        rows = list(csv.reader(handle))
+    if not rows:
+        raise ValueError(f"{path.name} is empty")
+    header, body = rows[0], rows[1:]
+    for line, row in enumerate(body, start=2):
+        if len(row) != len(header):
+            raise ValueError(
+                f"{path.name} line {line} has {len(row)} values where the header names "
+                f"{len(header)}"
+            )
+    data = np.array([[float(v) for v in row] for row in body], dtype=np.float64)
+    data = data.reshape(len(body), len(header))
+    bad = np.argwhere(~np.isfinite(data))
+    if len(bad):
+        line, column = bad[0]
+        raise ValueError(
+            f"{path.name} line {line + 2} holds {body[line][column].strip()!r} "
+            f"({header[column]}): every value must be a finite number"
+        )
+    return header, data
+
+
+def _check_integers(values: np.ndarray) -> None:
+    """Refuse counts (generations, evaluations...) that are not whole numbers."""
+    if not np.all((values == np.round(values)) & (np.abs(values) < 2.0**53)):
+        raise ValueError("a generation or count in history.csv or history_fronts.csv is no integer")
+
+
+def _strict_constant(name: str):
+    raise ValueError(f"config.json holds {name}: every number must be finite (strict JSON)")
+
+
+def _check_weights(weights: np.ndarray) -> None:
+    """Refuse weights that are not a matrix of finite real numbers."""
+    if weights.ndim != 2:
+        raise ValueError(f"policies.npz: weights has {weights.ndim} dimensions, not 2")
+    if weights.dtype.kind not in "fiu":
+        raise ValueError(f"policies.npz: weights are {weights.dtype}, not real numbers")
+    if not np.all(np.isfinite(weights)):
+        row = int(np.argwhere(~np.isfinite(weights))[0][0])
+        raise ValueError(
+            f"policies.npz: the weights of policy {row} are not all finite (NaN or infinite)"
+        )
+
+
+def load_run(path: str | Path) -> RunRecord:
+    """Read and check a run folder; a missing or corrupt one raises a one-line UserError."""
+    path = Path(path)
+    if not path.is_dir():
+        raise UserError(f"{path} is not a run folder (no such directory)")
+    missing = [name for name in RUN_FILES if not (path / name).is_file()]
+    if missing:
+        raise UserError(f"{path} is not a complete run folder (missing {', '.join(missing)})")
+    try:
+        config = json.loads((path / "config.json").read_text(), parse_constant=_strict_constant)
+        names, front = _read_csv(path / "front.csv")
+        with np.load(path / "policies.npz", allow_pickle=False) as npz:
+            weights = npz["weights"]
+            _check_weights(weights)
+            if "kind" in npz.files and str(npz["kind"]) == DECISION_VECTOR:
+                policy = None
+            else:
+                policy = PolicySpec.from_dict(
+                    {k: npz[k].tolist() for k in npz.files if k != "weights"}
+                )
+            policies_env = str(npz["env_id"]) if "env_id" in npz.files else None
+        header, table = _read_csv(path / "history.csv")
+        _check_integers(table[:, [i for i, n in enumerate(header) if n != "wall_time_s"]])
+        history = {
+            name: table[:, i] if name == "wall_time_s" else table[:, i].astype(np.int64)
+            for i, name in enumerate(header)
+        }
+        fronts_header, fronts_table = _read_csv(path / "history_fronts.csv")
+        _check_integers(fronts_table[:, :1])
+        generations = fronts_table[:, 0].astype(int)
+        history_fronts = {
+            int(g): fronts_table[generations == g, 1:] for g in np.unique(generations)
+        }
+        if list(header) != list(HISTORY_COLUMNS) or fronts_header[1:] != names:
+            raise ValueError("unexpected columns")
+        n_var = config.get("n_var") if policy is None else policy.n_weights
+        if len(weights) != len(front) or weights.shape[1] != n_var:
+            raise ValueError("policies.npz does not match front.csv")
+        read_config(config, names, policy, policies_env)
+        held_out = _read_held_out(path, config, names, front)
+    except UserError:
+        raise
+    except Exception as error:  # any parse failure means a corrupt folder
+        raise UserError(f"{path} is a corrupt run folder: {error}") from None
+    return RunRecord(
+        config=config,
+        objective_names=names,
+        front=front,
+        weights=weights,
+        policy=policy,
+        history=history,
+        history_fronts=history_fronts,
+        path=path,
+        held_out=held_out,
+    )
+
+
+def require_policies(record: RunRecord, command: str) -> PolicySpec:
+    """The policies' spec of ``record``; a one-line UserError if it is a run on a test problem
+    (decision vectors, no policies): ``command`` replays policies in an environment."""
+    if record.policy is None:
+        raise UserError(
+            f"{record.path} is a run on the test problem {record.env_id}: it holds decision "
+            f"vectors, not policies, so there is nothing for {command} to replay (its "
+            "front.csv holds the exact objectives)"
+        )
+    return record.policy
+
+
+# The settings every run of one study shares (a report compares runs only under them).
+SHARED_SETTINGS = ("pop_size", "generations", *ENVIRONMENT_SETTINGS)
+
+
+def settings_conflict(configs: list[tuple[Path, dict]]) -> str | None:
+    """A one-line description of the first setting on which runs differ, or None.
+
+    Compared among the runs of each environment (a study may mix test problems, which have no
+    episodes or network, with environments): :data:`SHARED_SETTINGS`; among all runs: the
+    study's name and seed (``config["study"]``) and per algorithm its ``algorithm_options``. A
+    key absent from a config counts as its own value. (Held-out episodes are checked by the
+    report where it reads held-out returns.)
+    """
+    first: dict[tuple, tuple[object, Path]] = {}
+    for path, config in configs:
+        study = config.get("study")
+        if not isinstance(study, dict):
+            study = {}
+        env = config.get("env_id")
+        values = {(key, env): config.get(key) for key in SHARED_SETTINGS}
+        values[("study name", None)] = study.get("name")
+        values[("study seed", None)] = study.get("seed")
+        options = f"{config.get('algorithm')} options"
+        values[(options, None)] = config.get("algorithm_options") or {}
+        for key, value in values.items():
+            if key not in first:
+                first[key] = (value, path)
+            elif first[key][0] != value:
+                seen, where = first[key]
+                return f"{key[0]}: {seen!r} in {where}, {value!r} in {path}"
+    return None
+
+
+def _read_held_out(path: Path, config: dict, names: list[str], front: np.ndarray):
+    """held_out.csv where config.json describes it (a file without that entry is a leftover)."""
+    if "held_out" not in config:
+        return None
+    if not (path / HELD_OUT_FILE).is_file():
+        raise ValueError(f"config.json describes held-out returns but {HELD_OUT_FILE} is missing")
+    header, held_out = _read_csv(path / HELD_OUT_FILE)
+    if header != names or held_out.shape != front.shape:
+        raise ValueError(f"{HELD_OUT_FILE} does not match front.csv")
+    return held_out
+
+
+def is_partial(path: Path) -> bool:
+    """Whether ``path`` is a temporary folder of a run that was cut off."""
+    return path.name.startswith(".") and PARTIAL_MARK in path.name
+
+
+def find_runs(root: str | Path) -> list[Path]:
+    """Every complete run folder under ``root`` (those holding a config.json), sorted."""
+    root = Path(root)
+    found = []
+    for config in sorted(root.rglob("config.json")):
+        folder = config.parent
+        if not any(is_partial(p) for p in [folder, *folder.parents]) and folder != root.parent:
+            found.append(folder)
+    return found
