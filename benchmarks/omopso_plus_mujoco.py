@@ -44,7 +44,7 @@ from omopso_rl.analysis.indicators import (
     bounded_hypervolume,
     diverged_rows,
     hv_bounds,
-    non_dominated,
+    non_dominated_points,
 )
 
 BUDGET = {"pop_size": 20, "generations": 20, "episodes": 3, "max_episode_steps": 200}
@@ -121,7 +121,7 @@ def one_run(job: tuple[str, str, dict, int, str, int]) -> str:
     held = np.asarray(record.held_out, dtype=float)
     held = held[~diverged_rows(held, HELD_OUT_EPISODES)]
     data = {
-        "held_out_front": non_dominated(held).tolist(),
+        "held_out_front": non_dominated_points(held).tolist(),
         "steps": int(record.history["steps"][-1]),
     }
     temporary = path.with_suffix(".tmp")

@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from omopso_rl.algorithms.adapter import RunContext, SearchResult
-from omopso_rl.core.dominance import non_dominated
+from omopso_rl.core.dominance import non_dominated_mask
 from omopso_rl.core.envs import describe, objective_names
 from omopso_rl.core.errors import UserError
 from omopso_rl.core.seeding import call_seed, derive_seed
@@ -45,7 +45,7 @@ def train(spec, context: RunContext) -> SearchResult:
         result = evaluate(context.evaluation, drawn, call_seed(context.evaluation_seed, generation))
         episodes, steps = episodes + result.episodes, steps + result.steps
         X, F = np.vstack([X, drawn]), np.vstack([F, result.mean_returns])
-        keep = non_dominated(-F)
+        keep = non_dominated_mask(-F)
         X, F = X[keep], F[keep]
         fronts[generation] = F
         row = {

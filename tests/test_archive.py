@@ -15,7 +15,7 @@ from omopso_rl.algorithms.omopso.archive_updates import (
 from omopso_rl.core.dominance import (
     crowding_distance,
     dominates,
-    non_dominated,
+    non_dominated_mask,
     sanitize_objectives,
     truncate_by_crowding,
 )
@@ -31,7 +31,7 @@ def test_dominates_needs_one_strict_improvement():
 
 def test_non_dominated_mask():
     F = np.array([[0, 4], [1, 2], [2, 2], [4, 0], [3, 3]])
-    np.testing.assert_array_equal(non_dominated(F), [True, True, False, True, False])
+    np.testing.assert_array_equal(non_dominated_mask(F), [True, True, False, True, False])
 
 
 def test_crowding_distance_hand_computed():
@@ -168,7 +168,7 @@ def test_epsilon_archive_members_never_beat_each_other():
     assert len(archive_F) > 3
     beats = box_epsilon_dominates(archive_F[:, None, :], archive_F[None, :, :], 0.05)
     assert not beats.any()
-    assert non_dominated(archive_F).all()
+    assert non_dominated_mask(archive_F).all()
     # at most one member per ε-box
     assert len(np.unique(epsilon_boxes(archive_F, 0.05), axis=0)) == len(archive_F)
 

@@ -17,7 +17,7 @@ from omopso_rl.analysis.indicators import (
     hv_bounds,
     hypervolume,
     igd_plus,
-    non_dominated,
+    non_dominated_points,
     normalise,
     reference_front,
 )
@@ -53,7 +53,7 @@ def test_hypervolume_of_zdt1_true_front_is_two_thirds():
 @pytest.mark.parametrize("m", [2, 3, 4])
 def test_hypervolume_matches_pymoo(m):
     rng = np.random.default_rng(m)
-    reference = non_dominated(rng.random((60, m)) * 10.0)
+    reference = non_dominated_points(rng.random((60, m)) * 10.0)
     points = rng.random((25, m)) * 12.0 - 1.0
     # pymoo minimises: 1 - normalised points, reference point (1, ..., 1).
     expected = HV(ref_point=np.ones(m)).do(1.0 - normalise(points, reference))
@@ -174,7 +174,7 @@ def test_bounds_come_from_the_non_dominated_points_of_each_front():
 @pytest.mark.parametrize("m", [2, 3, 4])
 def test_bounded_hypervolume_matches_pymoo_and_moocore(m):
     rng = np.random.default_rng(10 + m)
-    fronts = [non_dominated(rng.random((30, m)) * 10.0) for _ in range(3)]
+    fronts = [non_dominated_points(rng.random((30, m)) * 10.0) for _ in range(3)]
     bounds = hv_bounds(fronts)
     points = fronts[1]
     scaled = (bounds.best - points) / (bounds.best - bounds.worst)

@@ -16,7 +16,7 @@ from pymoo.problems import get_problem
 
 import omopso_rl
 from omopso_rl.algorithms.omopso.algorithm import OMOPSO, OMOPSOParameters
-from omopso_rl.core.dominance import non_dominated
+from omopso_rl.core.dominance import non_dominated_mask
 from omopso_rl.core.errors import UserError
 
 PROBLEMS = {
@@ -120,7 +120,7 @@ def test_generation_loop_exposes_archive_each_generation():
         assert front is algorithm.archive
         assert isinstance(algorithm.leaders, Population)
         assert 0 < len(algorithm.leaders) <= 12
-        assert non_dominated(front.get("F")).all()
+        assert non_dominated_mask(front.get("F")).all()
         assert algorithm.evaluator.n_eval == generations * 12
     assert generations == 6
     res = algorithm.result()
@@ -130,7 +130,7 @@ def test_generation_loop_exposes_archive_each_generation():
 def test_archive_respects_its_capacity():
     res = _run("zdt1", pop_size=40, n_gen=60, archive_capacity=15)
     assert len(res.F) == 15
-    assert non_dominated(res.F).all()
+    assert non_dominated_mask(res.F).all()
 
 
 def test_same_seed_same_archive_different_seed_different_archive():

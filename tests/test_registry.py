@@ -15,7 +15,7 @@ from pymoo.core.algorithm import Algorithm
 
 from omopso_rl.algorithms import registry
 from omopso_rl.algorithms.registry import ALGORITHMS, Entry, lookup, population_algorithms
-from omopso_rl.core.dominance import non_dominated
+from omopso_rl.core.dominance import non_dominated_mask
 from omopso_rl.core.errors import UserError
 from omopso_rl.evaluation import EvaluationSettings, evaluate
 from omopso_rl.run.folder import load_run, write_run
@@ -105,7 +105,7 @@ def test_a_paired_adapter_starts_from_the_trial_population(random_search):
     X = initial_population(17, 4, np.full(n, -1.0), np.full(n, 1.0))
     settings = EvaluationSettings(env_id="stub-continuous-v0", episodes=1)
     F = evaluate(settings, X, 0).mean_returns
-    expected = F[non_dominated(-F)]
+    expected = F[non_dominated_mask(-F)]
     got = record.history_fronts[0]
     assert sorted(map(tuple, got)) == sorted(map(tuple, expected))
     # the held-out episodes are the trial's, whatever algorithm runs it

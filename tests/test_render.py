@@ -16,7 +16,7 @@ import imageio.v3 as iio
 import numpy as np
 import pytest
 
-from omopso_rl.analysis.indicators import non_dominated
+from omopso_rl.analysis.indicators import non_dominated_points
 from omopso_rl.cli import main
 from omopso_rl.core.envs import describe, make_env
 from omopso_rl.core.errors import UserError
@@ -290,7 +290,7 @@ def test_report_videos_are_the_extremes_and_knee_of_each_best_trial(video_report
         for algorithm, entry in per.items():
             path = paths[(env, algorithm)]
             held_out = np.array(list(csv.reader(open(path / "held_out.csv")))[1:], dtype=float)
-            final = non_dominated(held_out)
+            final = non_dominated_points(held_out)
             names = summary["reference_fronts"][env]["objective_names"]
             expected = {}
             for k, name in enumerate(names):  # the best held-out return on each objective

@@ -21,7 +21,7 @@ from omopso_rl.analysis.indicators import (
     cardinality,
     expected_utility,
     make_shipped_weights,
-    non_dominated,
+    non_dominated_points,
     utility_indicators,
     utility_weights,
     weights_csv,
@@ -109,7 +109,7 @@ def test_eum_equals_morl_baselines(m):
     )
     rng = np.random.default_rng(m)
     for size in (1, 5, 40):
-        front = non_dominated(rng.normal(scale=10.0, size=(size, m)) + 3.0)
+        front = non_dominated_points(rng.normal(scale=10.0, size=(size, m)) + 3.0)
         expected = morl_eum(list(front), weights_set=equally_spaced_weights(m, 50))
         assert expected_utility(front) == pytest.approx(expected, rel=1e-9)
 
@@ -150,7 +150,7 @@ def test_report_eum_is_morl_baselines_on_every_run(study_report):
     for folder in sorted((out / "runs").glob("*/*/trial_*")):
         record = load_run(folder)
         key = (record.config["algorithm"], str(record.config["trial"]))
-        final = non_dominated(record.held_out)  # the report's held-out final set
+        final = non_dominated_points(record.held_out)  # the report's held-out final set
         assert count[key] == len(final)
         m = final.shape[1]
         direct = float(np.mean(np.max(utility_weights(m) @ final.T, axis=1)))

@@ -39,7 +39,7 @@ from pymoo.core.algorithm import Algorithm
 from pymoo.core.population import Population
 from pymoo.util.display.multi import MultiObjectiveOutput
 
-from ..core.dominance import non_dominated
+from ..core.dominance import non_dominated_mask
 from ..core.errors import UserError
 from .baselines import reference_directions
 from .options import Range
@@ -121,7 +121,7 @@ class AskTellCMA(Algorithm):
         self._tell(infills.get("X"), infills.get("F"))
         self.pop = infills
         merged = Population.merge(self._front, infills)
-        self._front = merged[non_dominated(merged.get("F"))]
+        self._front = merged[non_dominated_mask(merged.get("F"))]
 
     def _set_optimum(self) -> None:
         self.opt = self._front

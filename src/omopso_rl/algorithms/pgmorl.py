@@ -27,7 +27,7 @@ import numpy as np
 from gymnasium.wrappers.utils import update_mean_var_count_from_moments
 
 from ..core import envs
-from ..core.dominance import non_dominated
+from ..core.dominance import non_dominated_mask
 from ..core.errors import UserError
 from ..core.policies import PolicySpec
 from ..core.resources import installed_versions
@@ -225,7 +225,7 @@ class _Recorder:
         members = [self.known[tuple(np.asarray(e).tolist())] for e in algo.archive.evaluations]
         thetas = np.stack([m[0] for m in members])
         returns = np.stack([m[1] for m in members])
-        keep = non_dominated(-returns)
+        keep = non_dominated_mask(-returns)
         self.front, self.weights = returns[keep], thetas[keep]
         self.fronts[self.round] = self.front
         self.round += 1

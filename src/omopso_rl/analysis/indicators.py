@@ -76,7 +76,7 @@ def _as_points(points: np.ndarray, n_objectives: int | None = None) -> np.ndarra
     return points[np.isfinite(points).all(axis=1)]
 
 
-def non_dominated(points: np.ndarray) -> np.ndarray:
+def non_dominated_points(points: np.ndarray) -> np.ndarray:
     """The non-dominated rows of ``points`` (maximisation), duplicates removed, sorted."""
     points = _as_points(points)
     if len(points) == 0:
@@ -91,7 +91,7 @@ def reference_front(fronts: Iterable[np.ndarray]) -> np.ndarray:
     fronts = [f for f in fronts if len(f)]
     if not fronts:
         raise ValueError("no points to build a reference front from")
-    return non_dominated(np.vstack(fronts))
+    return non_dominated_points(np.vstack(fronts))
 
 
 def normalisation_bounds(reference: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -184,7 +184,7 @@ def diverged_rows(points: np.ndarray, episodes: int) -> np.ndarray:
 
 def hv_bounds(fronts: Iterable[np.ndarray]) -> HVBounds:
     """Best and worst value of each objective over the non-dominated points of every front."""
-    fronts = [non_dominated(f) for f in fronts]
+    fronts = [non_dominated_points(f) for f in fronts]
     fronts = [f for f in fronts if len(f)]
     if not fronts:
         raise ValueError("no points to take HV bounds from")
@@ -287,7 +287,7 @@ def expected_utility(points: np.ndarray, weights: np.ndarray | None = None) -> f
 
 def cardinality(points: np.ndarray) -> float:
     """The number of distinct non-dominated points of ``points``."""
-    return float(len(non_dominated(points)))
+    return float(len(non_dominated_points(points)))
 
 
 def utility_indicators(points: np.ndarray) -> dict[str, float]:

@@ -42,8 +42,8 @@ def dominance_matrix(F: np.ndarray) -> np.ndarray:
     return dominates(F[:, None, :], F[None, :, :])
 
 
-def non_dominated(F: np.ndarray) -> np.ndarray:
-    """Boolean mask of the rows of ``F`` that no other row dominates."""
+def non_dominated_mask(F: np.ndarray) -> np.ndarray:
+    """Boolean mask of the rows of ``F`` that no other row dominates (minimisation)."""
     F = np.asarray(F, dtype=float)
     if len(F) == 0:
         return np.zeros(0, dtype=bool)

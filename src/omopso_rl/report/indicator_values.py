@@ -15,7 +15,7 @@ from ..analysis.indicators import (
     compute_indicators,
     diverged_rows,
     hv_bounds,
-    non_dominated,
+    non_dominated_points,
 )
 from ..analysis.summary import Observation
 from .loading import RunResult
@@ -30,7 +30,7 @@ def final_set(run: RunResult, returns: str) -> np.ndarray:
         return run.final_front
     if run.held_out is None:
         raise ValueError(f"{run.path} has no held-out returns")
-    return non_dominated(run.held_out)
+    return non_dominated_points(run.held_out)
 
 
 def final_policies(run: RunResult, returns: str) -> np.ndarray:

@@ -31,7 +31,7 @@ from pymoo.core.problem import Problem
 
 from ..algorithms.adapter import Progress, RunContext, SearchResult
 from ..algorithms.registry import Entry, check_algorithm, check_settings, lookup, make_algorithm
-from ..core.dominance import non_dominated
+from ..core.dominance import non_dominated_mask
 from ..core.envs import check_env_id
 from ..core.errors import UserError
 from ..core.policies import PolicySpec
@@ -108,7 +108,7 @@ def package_versions() -> dict[str, str]:
 
 def front_of(F: np.ndarray, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The non-dominated rows of minimised objectives ``F`` and their ``X`` (pymoo order)."""
-    keep = non_dominated(F)
+    keep = non_dominated_mask(F)
     return F[keep], X[keep]
 
 

@@ -24,7 +24,12 @@ from pathlib import Path
 import numpy as np
 from SALib.analyze import morris, sobol
 
-from ..analysis.indicators import bounded_hypervolume, igd_plus, non_dominated, reference_front
+from ..analysis.indicators import (
+    bounded_hypervolume,
+    igd_plus,
+    non_dominated_points,
+    reference_front,
+)
 from ..core.seeding import derive_seed
 from ..core.testproblems import maximised
 from ..report.indicator_values import environment_bounds
@@ -89,7 +94,7 @@ def noise_floor(values: np.ndarray, levels: int) -> float:
 def final_set(record, returns: str) -> np.ndarray:
     """A run's final set as maximised objectives: held-out (non-dominated) or training."""
     points = record.held_out if returns == "held-out" else record.front
-    return non_dominated(maximised(points, record.config))
+    return non_dominated_points(maximised(points, record.config))
 
 
 def compute_responses(sensitivity: Sensitivity, out: Path) -> Responses:

@@ -17,7 +17,7 @@ from ...core.dominance import (
     CrowdingMeasure,
     dominates,
     first_occurrences,
-    non_dominated,
+    non_dominated_mask,
     sanitize_objectives,
     truncate_by_crowding,
 )
@@ -146,7 +146,7 @@ def update_leaders(
     """
     F = sanitize_objectives(F)
     distinct = first_occurrences(F)
-    candidates = distinct[non_dominated(F[distinct])]
+    candidates = distinct[non_dominated_mask(F[distinct])]
     rows_X = None if X is None else np.asarray(X)[candidates]
     kept = truncate_by_crowding(F[candidates], capacity, rows_X, measure)
     return candidates[kept], candidates
