@@ -521,7 +521,7 @@ def test_a_study_too_large_to_fit_is_refused(tmp_path):
 
 
 def test_workers_beyond_the_cores_are_capped_and_said(tmp_path, capsys):
-    from omopso_rl.core.resources import usable_cores
+    from omopso_rl.core.machine import usable_cores
 
     code, _, err = cli(capsys, "run", "--workers", "2000", "--out", tmp_path / "r", *TINY_RUN)
     assert code == 0
@@ -530,15 +530,15 @@ def test_workers_beyond_the_cores_are_capped_and_said(tmp_path, capsys):
 
 
 def test_study_workers_are_capped_to_cores_jobs_and_memory(tmp_path, capsys, monkeypatch):
-    from omopso_rl.core import resources
+    from omopso_rl.core import machine
 
     study = load_study(write_study(tmp_path), {"workers": 2000})
     execution = executors.Execution(study.executor, study.workers, study.address)
     per_job = study_module.job_memory(study)
-    assert execution.workers_for(3, lambda: per_job) == min(resources.usable_cores(), 3)
+    assert execution.workers_for(3, lambda: per_job) == min(machine.usable_cores(), 3)
     assert "capped" in capsys.readouterr().err
-    monkeypatch.setattr(resources, "usable_cores", lambda: 64)
-    monkeypatch.setattr(resources, "available_memory", lambda: 5 * per_job + 1)
+    monkeypatch.setattr(machine, "usable_cores", lambda: 64)
+    monkeypatch.setattr(machine, "available_memory", lambda: 5 * per_job + 1)
     assert execution.workers_for(100, lambda: per_job) == 5
     assert "as fit in memory" in capsys.readouterr().err
 
@@ -795,7 +795,7 @@ def test_ray_retries_a_killed_worker_but_not_a_job_error(tmp_path):
 def test_evaluate_policies_uses_all_cores_by_default(monkeypatch):
     import omopso_rl.evaluation as evaluation
     from omopso_rl import evaluate_policies
-    from omopso_rl.core.resources import usable_cores
+    from omopso_rl.core.machine import usable_cores
 
     seen = []
     real = evaluation.evaluate

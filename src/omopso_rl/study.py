@@ -26,7 +26,8 @@ from pathlib import Path
 from .algorithms.registry import ALGORITHMS, check_algorithm, folder_name
 from .core.envs import check_env_id
 from .core.errors import UserError
-from .core.resources import available_memory, format_bytes, spec_memory
+from .core.machine import available_memory, format_bytes
+from .core.memory import spec_memory
 from .core.run_settings import RUN_SETTINGS, RunSettings, checked, recorded
 from .core.seeding import derive_seed
 from .core.testproblems import is_test_problem

@@ -30,8 +30,8 @@ from ..core import envs
 from ..core.dominance import non_dominated_mask
 from ..core.errors import UserError
 from ..core.policies import PolicySpec
-from ..core.resources import installed_versions
 from ..core.seeding import call_seed, derive_seed
+from ..core.versions import installed_versions
 from ..evaluation import EvaluationSettings, evaluate
 from .adapter import Progress, RunContext, SearchResult
 from .pgmorl_budget import (

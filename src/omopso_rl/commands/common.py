@@ -13,7 +13,7 @@ from pathlib import Path
 from typing import Any, TypeVar
 
 from ..core.errors import UserError
-from ..core.resources import usable_cores
+from ..core.machine import usable_cores
 from ..core.run_settings import SETTINGS, Setting
 from ..evaluation import DEFAULT_ENGINE, ENGINES
 from ..run.render import parse_size

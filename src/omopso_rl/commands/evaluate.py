@@ -11,8 +11,9 @@ import numpy as np
 
 from ..core.envs import check_env_id, describe
 from ..core.errors import UserError
+from ..core.machine import cap_workers
+from ..core.memory import check_memory
 from ..core.policies import PolicySpec
-from ..core.resources import cap_workers, check_memory
 from ..evaluation import evaluate
 from ..run.folder import load_run, require_policies
 from ..run.outputs import EVALUATION_CSV, check_output, write_text_atomic

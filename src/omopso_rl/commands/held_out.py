@@ -9,7 +9,8 @@ from pathlib import Path
 from tqdm import tqdm
 
 from ..core.errors import UserError
-from ..core.resources import cap_workers, check_memory
+from ..core.machine import cap_workers
+from ..core.memory import check_memory
 from ..jobs.service import FolderLock, amend_identity
 from ..run.folder import find_runs, load_run
 from ..run.held_out import DEFAULT_EPISODES, add_held_out

@@ -6,8 +6,8 @@ import argparse
 import sys
 
 from ..algorithms.registry import ALGORITHMS
+from ..core.machine import cap_workers
 from ..core.policies import ACTIVATIONS
-from ..core.resources import cap_workers
 from ..core.run_settings import SETTINGS
 from ..evaluation import ENGINES
 from ..jobs.progress import RunProgress

@@ -24,7 +24,7 @@ MOVED = {
     "omopso_rl.errors": "omopso_rl.core.errors",
     "omopso_rl.opengl": "omopso_rl.core.opengl",
     "omopso_rl.policies": "omopso_rl.core.policies",
-    "omopso_rl.resources": "omopso_rl.core.resources",
+    "omopso_rl.resources": "omopso_rl.core.memory",
     "omopso_rl.seeding": "omopso_rl.core.seeding",
     "omopso_rl.settings": "omopso_rl.core.run_settings",
     "omopso_rl.testproblems": "omopso_rl.core.testproblems",

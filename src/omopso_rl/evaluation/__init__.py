@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..core.resources import usable_cores
+from ..core.machine import usable_cores
 from ..core.run_settings import DEFAULTS
 from . import fast_engine, gym_engine
 from .contract import (

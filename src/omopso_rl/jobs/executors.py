@@ -35,7 +35,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from ..core.errors import UserError
-from ..core.resources import cap_workers, fitting_workers, format_bytes
+from ..core.machine import cap_workers, fitting_workers, format_bytes
 
 EXECUTORS = ("local", "ray")
 # Thread pools of numerical libraries: one thread per job, since jobs already fill the cores.

@@ -14,7 +14,7 @@ from pathlib import Path
 from typing import Protocol, TypeVar
 
 from ..core.errors import UserError
-from ..core.resources import installed_versions
+from ..core.versions import installed_versions
 from ..run.config import RunConfig
 from ..run.folder import RunRecord, copy_run, load_run
 from ..run.runner import RunSpec, package_versions

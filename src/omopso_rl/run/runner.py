@@ -34,11 +34,12 @@ from ..algorithms.registry import Entry, check_algorithm, check_settings, lookup
 from ..core.dominance import non_dominated_mask
 from ..core.envs import check_env_id
 from ..core.errors import UserError
+from ..core.memory import check_memory
 from ..core.policies import PolicySpec
-from ..core.resources import check_memory, installed_versions
 from ..core.run_settings import ENVIRONMENT_SETTINGS, RunDefinition
 from ..core.seeding import derive_seed, evaluation_seed
 from ..core.testproblems import TEST_PROBLEMS, TestProblem, is_test_problem
+from ..core.versions import installed_versions
 from ..evaluation import DEFAULT_ENGINE, EvaluationSettings, check_engine
 from ..evaluation.problem import make_problem
 from .config import new_config

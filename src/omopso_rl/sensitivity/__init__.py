@@ -21,7 +21,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..core.resources import spec_memory
+from ..core.memory import spec_memory
 from ..jobs import service as jobs
 from ..jobs.executors import Execution
 from ..jobs.progress import JobsProgress
