@@ -87,14 +87,12 @@ def write_synthetic_run(
         history_fronts=fronts,
         held_out=held_out_front(env, algorithm, trial) if held_out else None,
     )
-    with pytest.MonkeyPatch.context() as patch:  # the run's own front.png is not under test
-        patch.setattr("omopso_rl.analysis.plots.plot_front", _touch)
-        return write_run(root / "runs" / env / algorithm / f"trial_{trial:02d}", record)
+    folder = root / "runs" / env / algorithm / f"trial_{trial:02d}"
+    return write_run(folder, record, figure=_touch)  # the run's own front.png is not under test
 
 
-def _touch(front, objective_names, path, title=None):
-    path.write_bytes(b"")
-    return [path]
+def _touch(record, folder):
+    (folder / "front.png").write_bytes(b"")
 
 
 @pytest.fixture(scope="module")

@@ -6,6 +6,7 @@ import pytest
 from omopso_rl.core.errors import UserError
 from omopso_rl.core.policies import PolicySpec
 from omopso_rl.run.folder import RUN_FILES, RunRecord, find_runs, load_run, write_run
+from omopso_rl.run.runner import draw_front
 
 
 def make_record(k=3, seed=0):
@@ -35,7 +36,7 @@ def make_record(k=3, seed=0):
 
 def test_round_trip(tmp_path):
     record = make_record()
-    write_run(tmp_path / "run", record)
+    write_run(tmp_path / "run", record, figure=draw_front)
     loaded = load_run(tmp_path / "run")
     np.testing.assert_array_equal(loaded.front, record.front)
     np.testing.assert_array_equal(loaded.weights, record.weights)

@@ -34,6 +34,7 @@ from .core.testproblems import is_test_problem
 from .core.tomlfile import check_names, check_table, load_toml, read_text
 from .evaluation import DEFAULT_ENGINE, ENGINES
 from .jobs import service as jobs
+from .jobs.budgets import BUDGET_FIELDS, budget_rows
 from .jobs.executors import Execution, check_execution
 from .run.outputs import STUDY_FOLDER
 from .run.paired_trials import trial_seed
@@ -41,8 +42,7 @@ from .run.runner import RunSpec
 
 STUDY_FILE = "study.json"
 FAILURES_FILE = jobs.FAILURES_FILE
-BUDGETS_FILE = jobs.BUDGETS_FILE
-BUDGET_COLUMNS = ("env", "algorithm", "trial", *jobs.BUDGET_FIELDS)
+BUDGET_COLUMNS = ("env", "algorithm", "trial", *BUDGET_FIELDS)
 
 # The TOML schema: section -> key -> (expected type, description of that type); the [run]
 # table's is the declaration of the run settings (omopso_rl.core.run_settings).
@@ -321,7 +321,7 @@ def budget_order(study: Study) -> list[Job]:
 
 def budgets(study: Study, out: Path) -> list[dict]:
     """The final evaluations, episodes and steps of every finished run of the study."""
-    return jobs.budgets(budget_order(study), out, _budget_key)
+    return budget_rows(budget_order(study), out, _budget_key)
 
 
 def budget_table(rows: list[dict]) -> str:

@@ -13,7 +13,7 @@ from ..evaluation import ENGINES
 from ..jobs.progress import RunProgress
 from ..run.folder import write_run
 from ..run.outputs import RUN_FOLDER, check_output
-from ..run.runner import RunSpec
+from ..run.runner import RunSpec, draw_front
 from ..run.runner import run as run_spec
 from .common import add_setting_option, add_workers_option, key_value
 
@@ -84,7 +84,7 @@ def run(args: argparse.Namespace) -> int:
     finally:
         if progress is not None:
             progress.close()
-    write_run(out, record, force=args.force)
+    write_run(out, record, force=args.force, figure=draw_front)
     for warning in record.config.get("warnings", []):
         print(f"omopso-rl: warning: {warning}", file=sys.stderr)
     last = {k: int(v[-1]) for k, v in record.history.items() if k != "wall_time_s"}

@@ -7,10 +7,10 @@ from pathlib import Path
 
 from ..algorithms.registry import ALGORITHMS
 from ..core.run_settings import SETTINGS
+from ..jobs.budgets import BUDGETS_FILE
 from ..jobs.executors import check_reachable
 from ..run.outputs import STUDY_FOLDER, check_output
 from ..study import (
-    BUDGETS_FILE,
     FAILURES_FILE,
     budget_table,
     check_reuse,

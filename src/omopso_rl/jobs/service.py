@@ -28,9 +28,7 @@ Starting the same jobs again runs only those without a run folder.
 
 from __future__ import annotations
 
-import csv
 import hashlib
-import io
 import json
 import shutil
 import sys
@@ -44,16 +42,15 @@ from typing import Any, ClassVar, Generic, Protocol, TypeVar
 from ..core.errors import UserError
 from ..run.folder import RunRecord, is_partial, load_run, write_run
 from ..run.outputs import OutputKind, check_output, write_text_atomic, writing
-from ..run.runner import RunSpec, package_versions
+from ..run.runner import RunSpec, draw_front, package_versions
 from ..run.runner import run as run_spec
+from .budgets import budget_rows, write_budgets
 from .executors import Execution, JobFailure, report_progress
 from .locks import LOCK_FILE, FolderLock
 from .progress import JobsProgress
 from .reuse import reuse_runs
 
 FAILURES_FILE = "failures.json"
-BUDGETS_FILE = "budgets.csv"
-BUDGET_FIELDS = ("evaluations", "episodes", "steps", "diverged")
 FORMAT_VERSION = 1
 
 
@@ -227,36 +224,7 @@ def pending_jobs(jobs: Iterable[JobT], spec: Callable[[JobT], RunSpec], out: Pat
 
 
 # --------------------------------------------------------------------------------------------
-# Budgets and failures
-
-
-def read_budget(folder: Path) -> dict[str, int] | None:
-    """Final evaluations, episodes, steps and diverged episodes of a run folder (None if absent)."""
-    path = Path(folder) / "history.csv"
-    if not path.is_file():
-        return None
-    with open(path, newline="") as handle:
-        last = list(csv.DictReader(handle))[-1]
-    return {k: int(last[k]) for k in BUDGET_FIELDS}
-
-
-def budgets(jobs: Iterable[JobT], out: Path, key: Callable[[JobT], dict]) -> list[dict]:
-    """One row ``{**key(job), evaluations, episodes, steps, diverged}`` per finished job."""
-    rows = []
-    for job in jobs:
-        budget = read_budget(job.folder(out))
-        if budget is not None:
-            rows.append({**key(job), **budget})
-    return rows
-
-
-def write_budgets(rows: list[dict], out: Path, columns: Sequence[str]) -> Path:
-    """Write ``rows`` as ``out/budgets.csv``, atomically."""
-    stream = io.StringIO(newline="")
-    writer = csv.DictWriter(stream, fieldnames=list(columns))
-    writer.writeheader()
-    writer.writerows(rows)
-    return write_text_atomic(Path(out) / BUDGETS_FILE, stream.getvalue())
+# Failures
 
 
 def write_failures(failures: Iterable[tuple[Job, JobFailure]], out: Path) -> None:
@@ -296,7 +264,7 @@ def _write_outcome(
     try:
         if annotate is not None:
             annotate(job, record)
-        write_run(job.folder(out), record)
+        write_run(job.folder(out), record, figure=draw_front)
     except UserError:
         raise
     except Exception as error:
@@ -494,7 +462,7 @@ def run_folder(
             reuse=reuse,
         )
         order = found.jobs if found.budget_order is None else found.budget_order
-        result.budgets = budgets(order, out, kind.budget_key)
+        result.budgets = budget_rows(order, out, kind.budget_key)
         write_budgets(result.budgets, out, kind.budget_columns)
         if found.finish is not None and result.already_done + len(result.completed) == result.total:
             result.summary = found.finish()

@@ -11,12 +11,12 @@ import json
 import os
 import shutil
 import tempfile
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from ..analysis.plots import plot_front
 from ..core.errors import UserError
 from ..core.policies import OPTIONAL_FIELDS, PolicySpec
 from ..core.run_settings import ENVIRONMENT_SETTINGS
@@ -183,8 +183,15 @@ def _save_policies(path: Path, record: RunRecord, spec: PolicySpec) -> None:
     )
 
 
-def write_run(path: str | Path, record: RunRecord, force: bool = False) -> Path:
-    """Write ``record`` as a run folder at ``path``, atomically.
+# What draws a figure of a run into its folder as the folder is written: (record, folder).
+RunFigure = Callable[[RunRecord, Path], None]
+
+
+def write_run(
+    path: str | Path, record: RunRecord, force: bool = False, figure: RunFigure | None = None
+) -> Path:
+    """Write ``record`` as a run folder at ``path``, atomically; ``figure`` (the front's, from
+    :func:`omopso_rl.run.runner.draw_front`) draws into the folder before it is moved in place.
 
     An existing folder is refused unless ``force``, and even then unless it is a run folder
     (:func:`omopso_rl.run.outputs.check_output`); it is replaced only once the new folder is
@@ -193,47 +200,17 @@ def write_run(path: str | Path, record: RunRecord, force: bool = False) -> Path:
     """
     path = check_output(path, RUN_FOLDER, force)
     with writing(path):
-        return _write_run(path, record)
+        config_text = _config_text(record.config)
+        return _write_folder(path, lambda partial: _fill_run(partial, record, config_text, figure))
 
 
-def _write_run(path: Path, record: RunRecord) -> Path:
-    config_text = _config_text(record.config)
+def _write_folder(path: Path, fill: Callable[[Path], None]) -> Path:
+    """The one atomic folder writer: ``fill`` writes the files into a new partial folder beside
+    ``path``, which is synced and moved into place whole; on any error nothing is left."""
     path.parent.mkdir(parents=True, exist_ok=True)
     partial = Path(tempfile.mkdtemp(prefix=f".{path.name}{PARTIAL_MARK}", dir=path.parent))
     try:
-        names = list(record.objective_names)
-        (partial / "config.json").write_text(config_text)
-        _write_csv(partial / "front.csv", names, (_fmt(r) for r in record.front))
-        if record.held_out is not None:
-            with open(partial / HELD_OUT_FILE, "w", newline="") as handle:
-                _write_held_out_csv(handle, names, record.held_out)
-        spec = record.policy
-        if spec is None:  # a test problem's decision vectors (omopso_rl.core.testproblems)
-            np.savez(
-                partial / "policies.npz",
-                weights=np.asarray(record.weights, dtype=np.float64),
-                objectives=np.asarray(record.front, dtype=np.float64),
-                kind=DECISION_VECTOR,
-                env_id=record.config["env_id"],
-            )
-        else:
-            _save_policies(partial / "policies.npz", record, spec)
-        columns = [record.history[c] for c in HISTORY_COLUMNS]
-        _write_csv(
-            partial / "history.csv",
-            list(HISTORY_COLUMNS),
-            (
-                [int(g), int(e), int(p), int(s), int(d), repr(float(t)), int(k)]
-                for g, e, p, s, d, t, k in zip(*columns, strict=True)
-            ),
-        )
-        _write_csv(
-            partial / "history_fronts.csv",
-            ["generation", *names],
-            ([int(g), *_fmt(row)] for g, front in record.history_fronts.items() for row in front),
-        )
-        title = f"{record.config['algorithm']} on {record.config['env_id']}"
-        plot_front(record.front, names, partial / "front.png", title=title)
+        fill(partial)
         for child in partial.iterdir():
             with open(child, "rb") as handle:
                 os.fsync(handle.fileno())
@@ -244,27 +221,56 @@ def _write_run(path: Path, record: RunRecord) -> Path:
     return path
 
 
+def _fill_run(partial: Path, record: RunRecord, config_text: str, figure: RunFigure | None) -> None:
+    names = list(record.objective_names)
+    (partial / "config.json").write_text(config_text)
+    _write_csv(partial / "front.csv", names, (_fmt(r) for r in record.front))
+    if record.held_out is not None:
+        with open(partial / HELD_OUT_FILE, "w", newline="") as handle:
+            _write_held_out_csv(handle, names, record.held_out)
+    spec = record.policy
+    if spec is None:  # a test problem's decision vectors (omopso_rl.core.testproblems)
+        np.savez(
+            partial / "policies.npz",
+            weights=np.asarray(record.weights, dtype=np.float64),
+            objectives=np.asarray(record.front, dtype=np.float64),
+            kind=DECISION_VECTOR,
+            env_id=record.config["env_id"],
+        )
+    else:
+        _save_policies(partial / "policies.npz", record, spec)
+    columns = [record.history[c] for c in HISTORY_COLUMNS]
+    _write_csv(
+        partial / "history.csv",
+        list(HISTORY_COLUMNS),
+        (
+            [int(g), int(e), int(p), int(s), int(d), repr(float(t)), int(k)]
+            for g, e, p, s, d, t, k in zip(*columns, strict=True)
+        ),
+    )
+    _write_csv(
+        partial / "history_fronts.csv",
+        ["generation", *names],
+        ([int(g), *_fmt(row)] for g, front in record.history_fronts.items() for row in front),
+    )
+    if figure is not None:
+        figure(record, partial)
+
+
 def copy_run(source: str | Path, path: str | Path, config: dict) -> Path:
     """Copy the run folder ``source`` to ``path`` (which must not exist yet), atomically, with
     ``config`` as its config.json; every other file is copied byte for byte."""
     source, path = Path(source), Path(path)
     config_text = _config_text(config)
+
+    def fill(partial: Path) -> None:
+        for child in sorted(source.iterdir()):
+            if child.is_file() and child.name != "config.json":
+                shutil.copyfile(child, partial / child.name)
+        (partial / "config.json").write_text(config_text)
+
     with writing(path):
-        path.parent.mkdir(parents=True, exist_ok=True)
-        partial = Path(tempfile.mkdtemp(prefix=f".{path.name}{PARTIAL_MARK}", dir=path.parent))
-        try:
-            for child in sorted(source.iterdir()):
-                if child.is_file() and child.name != "config.json":
-                    shutil.copyfile(child, partial / child.name)
-            (partial / "config.json").write_text(config_text)
-            for child in partial.iterdir():
-                with open(child, "rb") as handle:
-                    os.fsync(handle.fileno())
-            move_into_place(partial, path)
-        except BaseException:
-            shutil.rmtree(partial, ignore_errors=True)
-            raise
-    return path
+        return _write_folder(path, fill)
 
 
 def spec_options(spec: PolicySpec) -> dict:

@@ -25,12 +25,14 @@ import platform
 import time
 from dataclasses import dataclass
 from functools import partial
+from pathlib import Path
 
 import numpy as np
 from pymoo.core.problem import Problem
 
 from ..algorithms.adapter import Progress, RunContext, SearchResult
 from ..algorithms.registry import Entry, check_algorithm, check_settings, lookup, make_algorithm
+from ..analysis.plots import plot_front
 from ..core.dominance import non_dominated_mask
 from ..core.envs import check_env_id
 from ..core.errors import UserError
@@ -269,3 +271,10 @@ def record(spec: RunSpec, result: SearchResult) -> RunRecord:
         history_fronts=result.history_fronts,
         held_out=held_out,
     )
+
+
+def draw_front(record: RunRecord, folder: Path) -> None:
+    """The run's final front as ``front.png`` in ``folder`` (a figure of
+    :func:`~omopso_rl.run.folder.write_run`)."""
+    title = f"{record.config['algorithm']} on {record.config['env_id']}"
+    plot_front(record.front, list(record.objective_names), folder / "front.png", title=title)

@@ -23,6 +23,7 @@ from pathlib import Path
 
 from ..core.memory import spec_memory
 from ..jobs import service as jobs
+from ..jobs.budgets import BUDGET_FIELDS
 from ..jobs.executors import Execution
 from ..jobs.progress import JobsProgress
 from ..run.outputs import SENSITIVITY_FOLDER
@@ -30,7 +31,7 @@ from .file import Job, Parameter, Sensitivity, build, load, parse
 from .page import write_outputs
 
 MARKER = "sensitivity.json"
-BUDGET_COLUMNS = ("problem", "algorithm", "point", "replicate", *jobs.BUDGET_FIELDS)
+BUDGET_COLUMNS = ("problem", "algorithm", "point", "replicate", *BUDGET_FIELDS)
 
 __all__ = [
     "Job",
