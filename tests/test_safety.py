@@ -29,6 +29,7 @@ from serial_executor import SerialExecutor
 from omopso_rl import study as study_module
 from omopso_rl.core.errors import UserError
 from omopso_rl.jobs import executors
+from omopso_rl.jobs.execution import Execution
 from omopso_rl.jobs.executors import JobFailure, LocalExecutor
 from omopso_rl.jobs.service import LOCK_FILE, FolderLock
 from omopso_rl.run.folder import load_run, write_run
@@ -533,7 +534,7 @@ def test_study_workers_are_capped_to_cores_jobs_and_memory(tmp_path, capsys, mon
     from omopso_rl.core import machine
 
     study = load_study(write_study(tmp_path), {"workers": 2000})
-    execution = executors.Execution(study.executor, study.workers, study.address)
+    execution = Execution(study.executor, study.workers, study.address)
     per_job = study_module.job_memory(study)
     assert execution.workers_for(3, lambda: per_job) == min(machine.usable_cores(), 3)
     assert "capped" in capsys.readouterr().err

@@ -35,7 +35,7 @@ from .core.tomlfile import check_names, check_table, load_toml, read_text
 from .evaluation import DEFAULT_ENGINE, ENGINES
 from .jobs import service as jobs
 from .jobs.budgets import BUDGET_FIELDS, budget_rows
-from .jobs.executors import Execution, check_execution
+from .jobs.execution import Execution, check_execution
 from .run.outputs import STUDY_FOLDER
 from .run.paired_trials import trial_seed
 from .run.runner import RunSpec

@@ -24,9 +24,9 @@ import multiprocessing
 import os
 import signal
 import socket
-import sys
 import threading
 import traceback
+from abc import ABC, abstractmethod
 from collections import deque
 from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
@@ -35,7 +35,6 @@ from dataclasses import dataclass
 from typing import Any
 
 from ..core.errors import UserError
-from ..core.machine import cap_workers, fitting_workers, format_bytes
 
 EXECUTORS = ("local", "ray")
 # Thread pools of numerical libraries: one thread per job, since jobs already fill the cores.
@@ -113,7 +112,46 @@ def _single_thread_environment() -> None:
         os.environ.setdefault(name, "1")
 
 
-class LocalExecutor:
+class Executor(ABC):
+    """What runs a folder's jobs: :meth:`map_unordered` yields each job's result as it
+    finishes, ``workers`` at a time; :meth:`close` stops what still runs. A running job's
+    reports (:func:`report_progress`) reach ``progress`` through :meth:`_reports`."""
+
+    name: str
+    workers: int
+
+    @abstractmethod
+    def map_unordered(
+        self,
+        function: Callable[[Any], Any],
+        items: Iterable[Any],
+        started=None,
+        progress=None,
+        lost=None,
+    ) -> Iterator[tuple[Any, Any]]:
+        """Yield ``(item, function(item) or JobFailure)`` as jobs finish."""
+
+    @abstractmethod
+    def close(self) -> None:
+        """Stop now, cancelling or terminating jobs still running."""
+
+    def _reports(self) -> list[tuple[int, Any]]:
+        """The ``(token, payload)`` reports of running jobs that arrived since the last call."""
+        return []
+
+    def _drain(self, progress, items: dict) -> None:
+        for token, payload in self._reports():
+            if progress is not None and token in items:
+                progress(items[token], payload)
+
+    def __enter__(self) -> Executor:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+class LocalExecutor(Executor):
     """A pool of ``workers`` processes (``spawn``: safe with MuJoCo and threads)."""
 
     name = "local"
@@ -142,17 +180,16 @@ class LocalExecutor:
         processes = getattr(self._pool, "_processes", None) or {}
         return sorted(processes)
 
-    def _drain(self, progress, items: dict) -> None:
-        events = self._events
+    def _reports(self) -> list[tuple[int, Any]]:
+        events, reports = self._events, list[tuple[int, Any]]()
         if events is None:
-            return
+            return reports
         try:
             while not events.empty():
-                token, payload = events.get()
-                if progress is not None and token in items:
-                    progress(items[token], payload)
-        except (OSError, EOFError, ValueError):  # the pool broke meanwhile: reports are lost
-            return
+                reports.append(events.get())
+        except (OSError, EOFError, ValueError):  # the pool broke meanwhile: the rest are lost
+            pass
+        return reports
 
     def map_unordered(
         self,
@@ -260,12 +297,6 @@ class LocalExecutor:
         if events is not None:
             events.close()
 
-    def __enter__(self) -> LocalExecutor:
-        return self
-
-    def __exit__(self, *exc) -> None:
-        self.close()
-
 
 def _ray():
     try:
@@ -299,7 +330,7 @@ def check_reachable(address: str, timeout: float = CONNECT_TIMEOUT) -> None:
         ) from None
 
 
-class RayExecutor:
+class RayExecutor(Executor):
     """Each job a Ray task on a local instance (``address=None``) or an existing cluster."""
 
     name = "ray"
@@ -344,16 +375,13 @@ class RayExecutor:
             self._events = Queue(maxsize=10_000)
         return self._events
 
-    def _drain(self, progress, items: dict) -> None:
+    def _reports(self) -> list[tuple[int, Any]]:
         if self._events is None:
-            return
+            return []
         try:
-            reports = self._events.get_nowait_batch(self._events.qsize())
+            return list(self._events.get_nowait_batch(self._events.qsize()))
         except Exception:  # nothing, or the queue's actor is gone: progress is best effort
-            return
-        for token, payload in reports:
-            if token in items:
-                progress(items[token], payload)
+            return []
 
     def map_unordered(
         self,
@@ -407,14 +435,8 @@ class RayExecutor:
             self.ray.shutdown()
             self._started = False
 
-    def __enter__(self) -> RayExecutor:
-        return self
 
-    def __exit__(self, *exc) -> None:
-        self.close()
-
-
-def make_executor(name: str, workers: int | None = None, address: str | None = None):
+def make_executor(name: str, workers: int | None = None, address: str | None = None) -> Executor:
     """The executor ``name`` (``local`` or ``ray``) with ``workers`` parallel jobs."""
     if name == "local":
         if address is not None:
@@ -423,61 +445,3 @@ def make_executor(name: str, workers: int | None = None, address: str | None = N
     if name == "ray":
         return RayExecutor(workers, address)
     raise UserError(f"unknown executor {name!r}; choose one of {', '.join(EXECUTORS)}")
-
-
-# --------------------------------------------------------------------------------------------
-# Where a folder's jobs run: the [execution] table of a study or sensitivity file
-
-
-@dataclass(frozen=True)
-class Execution:
-    """Where and how wide a folder's jobs run (never part of a result): the executor, the
-    parallel jobs (None: all cores, or the cluster's) and a Ray cluster's address."""
-
-    executor: str = "local"
-    workers: int | None = None
-    address: str | None = None
-
-    def workers_for(self, pending: int, job_memory: Callable[[], int]) -> int | None:
-        """The parallel jobs: as asked, but on this machine no more than its cores, the
-        ``pending`` jobs and the jobs of ``job_memory()`` bytes (the largest) that fit in
-        memory; on a cluster its own resources decide."""
-        if self.address is not None:
-            return self.workers
-        return capped_workers(self.workers, pending, job_memory())
-
-    def start(self, pending: int, job_memory: Callable[[], int]):
-        """A new executor for ``pending`` jobs (:meth:`workers_for`)."""
-        return make_executor(self.executor, self.workers_for(pending, job_memory), self.address)
-
-
-def check_execution(source: str, execution: dict) -> tuple[str, int | None]:
-    """``[execution]``: a known executor, an address only for Ray, at least one worker; the
-    executor and the workers (None: all cores)."""
-    executor = execution.get("executor", "local")
-    if executor not in EXECUTORS:
-        raise UserError(f"{source}: unknown executor {executor!r}; choose one of local, ray")
-    if executor == "local" and execution.get("address") is not None:
-        raise UserError(f'{source}: an address is for the ray executor; set executor = "ray"')
-    workers = execution.get("workers")
-    if workers is not None and workers < 1:
-        raise UserError(f"{source}: execution.workers must be at least 1, got {workers}")
-    return executor, workers
-
-
-def capped_workers(workers: int | None, pending: int, per_job: int) -> int:
-    """Parallel jobs on this machine: ``workers`` (None: all cores), but no more than its
-    cores, the ``pending`` jobs and the jobs of ``per_job`` bytes that fit in memory (said
-    in one line when capped)."""
-    workers, note = cap_workers(workers, "workers")
-    workers = min(workers, pending)
-    fitting = fitting_workers(per_job, workers)
-    if fitting < workers:
-        note = (
-            f"workers: {workers} capped to {fitting}, as many jobs of about "
-            f"{format_bytes(per_job)} as fit in memory"
-        )
-        workers = fitting
-    if note:
-        print(f"omopso-rl: note: {note}", file=sys.stderr)
-    return workers

@@ -45,7 +45,8 @@ from ..run.outputs import OutputKind, check_output, write_text_atomic, writing
 from ..run.runner import RunSpec, draw_front, package_versions
 from ..run.runner import run as run_spec
 from .budgets import budget_rows, write_budgets
-from .executors import Execution, JobFailure, report_progress
+from .execution import Execution
+from .executors import JobFailure, report_progress
 from .locks import LOCK_FILE, FolderLock
 from .progress import JobsProgress
 from .reuse import reuse_runs

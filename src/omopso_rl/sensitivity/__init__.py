@@ -24,7 +24,7 @@ from pathlib import Path
 from ..core.memory import spec_memory
 from ..jobs import service as jobs
 from ..jobs.budgets import BUDGET_FIELDS
-from ..jobs.executors import Execution
+from ..jobs.execution import Execution
 from ..jobs.progress import JobsProgress
 from ..run.outputs import SENSITIVITY_FOLDER
 from .file import Job, Parameter, Sensitivity, build, load, parse

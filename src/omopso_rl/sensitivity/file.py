@@ -21,7 +21,7 @@ from ..core.run_settings import checked
 from ..core.testproblems import TEST_PROBLEMS, is_test_problem
 from ..core.testproblems import n_objectives as test_problem_objectives
 from ..core.tomlfile import check_names, check_table, load_toml, read_text
-from ..jobs.executors import check_execution
+from ..jobs.execution import check_execution
 from ..run.runner import RunSpec
 from ..study import SCHEMA as STUDY_SCHEMA
 from ..study import check_algorithm_options
