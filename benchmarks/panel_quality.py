@@ -30,7 +30,8 @@ from omopso_plus_quality import PROBLEMS as ALL_PROBLEMS
 from pymoo.core.problem import Problem
 from pymoo.problems import get_problem
 
-from omopso_rl.algorithms.registry import display_name, make_algorithm
+from omopso_rl.algorithms.names import display_name
+from omopso_rl.algorithms.registry import make_algorithm
 from omopso_rl.core.errors import UserError
 
 # The known-front settings of docs/algorithm.md, shared with omopso_plus_quality.py (25,000

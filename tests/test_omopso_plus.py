@@ -12,6 +12,7 @@ from pymoo.core.problem import Problem
 from pymoo.optimize import minimize
 from pymoo.problems import get_problem
 
+from omopso_rl.algorithms.names import display_name
 from omopso_rl.algorithms.omopso.algorithm import OMOPSO
 from omopso_rl.algorithms.omopso.archive_updates import (
     auto_epsilon,
@@ -35,7 +36,7 @@ from omopso_rl.algorithms.omopso.operators import (
     update_personal_best,
     update_velocity,
 )
-from omopso_rl.algorithms.registry import display_name, make_algorithm
+from omopso_rl.algorithms.registry import make_algorithm
 from omopso_rl.core.dominance import (
     crowding_distance,
     sanitize_objectives,

@@ -19,7 +19,8 @@ from omopso_rl.algorithms.cmaes import (
     split,
     weighted_sum_count,
 )
-from omopso_rl.algorithms.registry import display_name, make_algorithm
+from omopso_rl.algorithms.names import display_name
+from omopso_rl.algorithms.registry import make_algorithm
 from omopso_rl.algorithms.swarms import EvaluationBudget
 from omopso_rl.cli import main
 from omopso_rl.core.errors import UserError

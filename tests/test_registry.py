@@ -14,6 +14,7 @@ import pytest
 from pymoo.core.algorithm import Algorithm
 
 from omopso_rl.algorithms import registry
+from omopso_rl.algorithms.names import DISPLAY_NAMES, display_name
 from omopso_rl.algorithms.registry import ALGORITHMS, Entry, lookup, population_algorithms
 from omopso_rl.core.dominance import non_dominated_mask
 from omopso_rl.core.errors import UserError
@@ -23,10 +24,14 @@ from omopso_rl.run.paired_trials import initial_population
 from omopso_rl.run.runner import RunSpec, run
 
 
+def test_the_display_names_table_lists_the_registry_in_its_order():
+    assert list(DISPLAY_NAMES) == list(ALGORITHMS)
+
+
 def test_every_entry_is_a_factory_or_an_adapter():
     for name, entry in ALGORITHMS.items():
         assert isinstance(entry, Entry) and entry.name == name == entry.folder
-        assert registry.display_name(name) == entry.display != ""
+        assert display_name(name) == entry.display != ""
         assert (entry.factory is None) != (entry.adapter is None)
         if entry.factory is not None:
             assert callable(registry.resolve_factory(entry.factory))

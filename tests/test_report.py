@@ -18,9 +18,10 @@ from pymoo.indicators.gd_plus import GDPlus
 from pymoo.indicators.hv import HV
 from pymoo.indicators.igd_plus import IGDPlus
 
+from omopso_rl.algorithms.names import display_name
 from omopso_rl.analysis import plots
 from omopso_rl.analysis.indicators import normalise
-from omopso_rl.analysis.plots import display_name, plot_critical_difference, plot_front
+from omopso_rl.analysis.plots import plot_critical_difference, plot_front
 from omopso_rl.cli import main
 from omopso_rl.core.errors import UserError
 from omopso_rl.core.policies import PolicySpec

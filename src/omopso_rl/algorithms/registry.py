@@ -15,6 +15,7 @@ from pymoo.core.algorithm import Algorithm
 from ..core.envs import describe
 from ..core.errors import UserError
 from .adapter import Adapter
+from .names import display_name
 from .omopso.algorithm import OMOPSO
 from .options import check_options as _check_options
 
@@ -32,11 +33,13 @@ class Entry:
     """
 
     name: str  # the name of --algorithm, studies and run folders
-    display: str  # the name in tables and figures
+    display: str = ""  # the name in tables and figures (left out: :mod:`.names`' or the name)
     factory: str | None = None
     adapter: str | None = None
 
     def __post_init__(self) -> None:
+        if not self.display:
+            object.__setattr__(self, "display", display_name(self.name))
         if (self.factory is None) == (self.adapter is None):
             raise ValueError(f"algorithm {self.name!r}: give exactly one of factory and adapter")
 
@@ -91,21 +94,19 @@ class Entry:
 ALGORITHMS: dict[str, Entry] = {
     entry.name: entry
     for entry in (
-        Entry("omopso", "OMOPSO-RL", factory="omopso_rl.algorithms.registry:make_omopso"),
-        Entry(
-            "omopso-plus", "OMOPSO-RL+", factory="omopso_rl.algorithms.registry:make_omopso_plus"
-        ),
-        Entry("nsga2", "NSGA-II", factory="omopso_rl.algorithms.baselines:make_nsga2"),
-        Entry("nsga3", "NSGA-III", factory="omopso_rl.algorithms.baselines:make_nsga3"),
-        Entry("moead", "MOEA/D", factory="omopso_rl.algorithms.baselines:make_moead"),
-        Entry("smsemoa", "SMS-EMOA", factory="omopso_rl.algorithms.baselines:make_smsemoa"),
-        Entry("pgmorl", "PGMORL", adapter="omopso_rl.algorithms.pgmorl"),
-        Entry("mopso-cd", "MOPSO-CD", factory="omopso_rl.algorithms.swarms:make_mopso_cd"),
-        Entry("cmopso", "CMOPSO", factory="omopso_rl.algorithms.swarms:make_cmopso"),
-        Entry("spea2", "SPEA2", factory="omopso_rl.algorithms.baselines:make_spea2"),
-        Entry("agemoea2", "AGE-MOEA-II", factory="omopso_rl.algorithms.baselines:make_agemoea2"),
-        Entry("como-cmaes", "COMO-CMA-ES", factory="omopso_rl.algorithms.cmaes:make_como_cmaes"),
-        Entry("cmaes-ws", "CMA-ES-WS", factory="omopso_rl.algorithms.cmaes:make_cmaes_ws"),
+        Entry("omopso", factory="omopso_rl.algorithms.registry:make_omopso"),
+        Entry("omopso-plus", factory="omopso_rl.algorithms.registry:make_omopso_plus"),
+        Entry("nsga2", factory="omopso_rl.algorithms.baselines:make_nsga2"),
+        Entry("nsga3", factory="omopso_rl.algorithms.baselines:make_nsga3"),
+        Entry("moead", factory="omopso_rl.algorithms.baselines:make_moead"),
+        Entry("smsemoa", factory="omopso_rl.algorithms.baselines:make_smsemoa"),
+        Entry("pgmorl", adapter="omopso_rl.algorithms.pgmorl"),
+        Entry("mopso-cd", factory="omopso_rl.algorithms.swarms:make_mopso_cd"),
+        Entry("cmopso", factory="omopso_rl.algorithms.swarms:make_cmopso"),
+        Entry("spea2", factory="omopso_rl.algorithms.baselines:make_spea2"),
+        Entry("agemoea2", factory="omopso_rl.algorithms.baselines:make_agemoea2"),
+        Entry("como-cmaes", factory="omopso_rl.algorithms.cmaes:make_como_cmaes"),
+        Entry("cmaes-ws", factory="omopso_rl.algorithms.cmaes:make_cmaes_ws"),
     )
 }
 
@@ -142,11 +143,6 @@ def check_options(name: str, function: Callable, options: dict, exclude=()) -> d
 
 def _takes_any_keyword(function: Callable) -> bool:
     return any(p.kind == p.VAR_KEYWORD for p in inspect.signature(function).parameters.values())
-
-
-def display_name(name: str) -> str:
-    """The name used in tables and figures (e.g. ``NSGA-II``); any other name as it is."""
-    return ALGORITHMS[name].display if name in ALGORITHMS else name
 
 
 def folder_name(name: str) -> str:

@@ -52,15 +52,6 @@ from pymoo.util.ref_dirs import get_reference_directions
 
 from ..evaluation import DIVERGED_RETURN
 
-INDICATOR_NAMES: tuple[str, ...] = ("hv", "igd_plus", "gd_plus")
-UTILITY_NAMES: tuple[str, ...] = ("eum", "cardinality")
-HIGHER_IS_BETTER: dict[str, bool] = {
-    "hv": True,
-    "igd_plus": False,
-    "gd_plus": False,
-    "eum": True,
-    "cardinality": True,
-}
 EUM_WEIGHTS = 50  # morl-baselines' equally_spaced_weights(m, 50)
 EUM_SEED = 42  # its seed of the Riesz s-energy directions
 HV_REFERENCE_POINT = 1.1  # in normalised objectives: worst bound + 0.1 x range
@@ -151,11 +142,42 @@ def gd_plus(points: np.ndarray, reference: np.ndarray) -> float:
     return float(np.sqrt(squared.min(axis=1)).mean())
 
 
-INDICATORS: dict[str, Callable[[np.ndarray, np.ndarray], float]] = {
-    "hv": hypervolume,
-    "igd_plus": igd_plus,
-    "gd_plus": gd_plus,
+@dataclass(frozen=True)
+class Indicator:
+    """One number of a final set, as every reader takes it: its name in files, its label in
+    tables and figures, its direction, its decimals, and how it is computed.
+
+    ``decimals`` is fixed for an indicator in [0, 1] (HV); ``None`` gives four significant
+    digits of its largest mean on each environment (``report/format.py``). ``function(points,
+    reference)`` computes it against a reference front; the utility numbers have none, since
+    :func:`utility_indicators` computes them together from the weight set.
+    """
+
+    name: str
+    label: str
+    higher_is_better: bool
+    decimals: int | None = None
+    function: Callable[[np.ndarray, np.ndarray], float] | None = None
+
+
+# Every indicator, in the order of tables and figures: Table 1's three, then Table 2's two.
+INDICATOR_RECORDS: dict[str, Indicator] = {
+    record.name: record
+    for record in (
+        Indicator("hv", "HV", True, decimals=4, function=hypervolume),
+        Indicator("igd_plus", "IGD+", False, function=igd_plus),
+        Indicator("gd_plus", "GD+", False, function=gd_plus),
+        Indicator("eum", "EUM", True),
+        Indicator("cardinality", "Cardinality", True),
+    )
 }
+INDICATORS: dict[str, Callable[[np.ndarray, np.ndarray], float]] = {
+    name: record.function for name, record in INDICATOR_RECORDS.items() if record.function
+}
+INDICATOR_NAMES: tuple[str, ...] = tuple(INDICATORS)  # Table 1's
+UTILITY_NAMES: tuple[str, ...] = tuple(n for n in INDICATOR_RECORDS if n not in INDICATORS)
+HIGHER_IS_BETTER: dict[str, bool] = {n: r.higher_is_better for n, r in INDICATOR_RECORDS.items()}
+INDICATOR_LABELS: dict[str, str] = {n: r.label for n, r in INDICATOR_RECORDS.items()}
 
 
 @dataclass(frozen=True)

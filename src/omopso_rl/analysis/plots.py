@@ -19,33 +19,19 @@ from matplotlib.colors import to_hex
 from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
 
-from ..algorithms.registry import ALGORITHMS
+from ..algorithms.names import DISPLAY_NAMES, display_name
+from .indicators import INDICATOR_LABELS
 
 FIGURE_FORMATS: tuple[str, ...] = ("png", "svg")
 SVG_HASH_SALT = "omopso-rl"
 
-# Display names of the algorithms, in the registry's order.
-ALGORITHM_NAMES: dict[str, str] = {name: entry.display for name, entry in ALGORITHMS.items()}
-
-INDICATOR_LABELS: dict[str, str] = {
-    "hv": "HV",
-    "igd_plus": "IGD+",
-    "gd_plus": "GD+",
-    "eum": "EUM",
-    "cardinality": "Cardinality",
-}
 
 _MARKERS = ("o", "s", "^", "D", "v", "P", "X", "*")
 
 
-def display_name(algorithm: str) -> str:
-    """The paper's name of an algorithm (``nsga2`` -> ``NSGA-II``); unknown names unchanged."""
-    return ALGORITHM_NAMES.get(algorithm, algorithm)
-
-
 def _algorithm_style(algorithms: Sequence[str]) -> dict[str, dict]:
     """One colour and marker per algorithm, stable across every figure of a report."""
-    known = list(ALGORITHM_NAMES)
+    known = list(DISPLAY_NAMES)
     order = [a for a in known if a in algorithms] + sorted(a for a in algorithms if a not in known)
     styles = {}
     for a in algorithms:

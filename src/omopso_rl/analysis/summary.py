@@ -57,7 +57,7 @@ from pathlib import Path
 import numpy as np
 from scipy import stats
 
-from ..algorithms.registry import ALGORITHMS
+from ..algorithms.names import DISPLAY_NAMES
 from ..core.envs import PAPER_ENVIRONMENTS
 from ..core.errors import UserError
 from .indicators import HIGHER_IS_BETTER, INDICATOR_NAMES
@@ -80,7 +80,7 @@ __all__ = [  # the pairwise tests are read from here too
     "vargha_delaney_a",
 ]
 REFERENCE_ALGORITHM = "omopso"
-ALGORITHM_ORDER: tuple[str, ...] = tuple(ALGORITHMS)
+ALGORITHM_ORDER: tuple[str, ...] = tuple(DISPLAY_NAMES)
 ARROWS: dict[str | None, str] = {"better": "↑", "worse": "↓", "tie": "↔", None: ""}
 # The outcome seen from the other side of a test: the reference better is the row worse.
 FLIPPED: dict[str | None, str | None] = {

@@ -6,8 +6,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ..analysis.indicators import INDICATOR_LABELS
 from ..analysis.plots import (
-    INDICATOR_LABELS,
     plot_critical_difference,
     plot_fronts_overlay,
     plot_indicator_evolution,

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..analysis.plots import display_name
+from ..algorithms.names import display_name
 from ..analysis.summary import json_ready
 from ..run.render import Rendering
 from . import utility_table as utility

@@ -1,6 +1,6 @@
 """How the report prints numbers: one rule per column, the same on the page, in Markdown and LaTeX.
 
-- HV (in [0, 1]): 4 decimals everywhere.
+- HV (in [0, 1]): 4 decimals everywhere (its record's ``decimals``, :mod:`omopso_rl.analysis.indicators`).
 - IGD+, GD+ (reward units): per environment, the decimals that give the largest mean of that
   indicator there four significant digits (0.8390, 18.77, 1877), at most six; mean and std alike.
 - Returns (video tables, tooltips, captions): per objective of an environment, the decimals that
@@ -14,9 +14,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..analysis.indicators import INDICATOR_RECORDS
+
 SIGNIFICANT_DIGITS = 4
 MAX_DECIMALS = 6
-HV_DECIMALS = 4
 RANK_DECIMALS = 2
 P_DECIMALS = 3
 
@@ -38,8 +39,9 @@ def decimals_for(largest: float) -> int:
 
 def indicator_decimals(indicator: str, means: list[float]) -> int:
     """The decimals of one indicator on one environment, from its algorithms' means."""
-    if indicator == "hv":
-        return HV_DECIMALS
+    record = INDICATOR_RECORDS.get(indicator)
+    if record is not None and record.decimals is not None:
+        return record.decimals
     finite = [abs(m) for m in means if m is not None and np.isfinite(m)]
     return decimals_for(max(finite, default=0.0))
 

@@ -6,7 +6,8 @@ import html
 import json
 from pathlib import Path
 
-from ..analysis.plots import INDICATOR_LABELS, display_name
+from ..algorithms.names import display_name
+from ..analysis.indicators import INDICATOR_LABELS
 from . import legend
 from .budget import ROUNDS_FILE
 from .figures import BAND, CENTRE, FRONT_SOURCE

@@ -20,7 +20,8 @@ import plotly.graph_objects as go
 from plotly.offline import get_plotlyjs
 from plotly.subplots import make_subplots
 
-from ..analysis.plots import algorithm_styles_web, display_name
+from ..algorithms.names import display_name
+from ..analysis.plots import algorithm_styles_web
 from ..analysis.summary import order_algorithms
 from .format import returns_decimals
 

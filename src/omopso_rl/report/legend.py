@@ -6,8 +6,8 @@ from __future__ import annotations
 
 import html
 
-from ..analysis.indicators import HIGHER_IS_BETTER
-from ..analysis.plots import INDICATOR_LABELS, display_name
+from ..algorithms.names import display_name
+from ..analysis.indicators import HIGHER_IS_BETTER, INDICATOR_LABELS
 from ..analysis.winner_tests import power_notes
 from .format import fixed, indicator_decimals, p_value
 

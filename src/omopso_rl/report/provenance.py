@@ -17,7 +17,7 @@ import shutil
 import time
 from pathlib import Path
 
-from ..analysis.plots import display_name
+from ..algorithms.names import display_name
 from ..run.runner import package_versions
 from .loading import RunResult
 

@@ -9,7 +9,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..analysis.plots import INDICATOR_LABELS, display_name
+from ..algorithms.names import display_name
+from ..analysis.indicators import INDICATOR_LABELS
 from . import format as fmt
 from . import legend
 from .legend import test_name

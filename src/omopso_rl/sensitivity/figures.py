@@ -12,8 +12,8 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
-from ..algorithms.registry import ALGORITHMS
-from ..analysis.plots import algorithm_colour, display_name, new_figure, save_figure
+from ..algorithms.names import DISPLAY_NAMES, display_name
+from ..analysis.plots import algorithm_colour, new_figure, save_figure
 from ..report.loading import safe_name
 from .analysis import RESPONSES
 from .file import Sensitivity
@@ -75,7 +75,7 @@ def label_places(
 
 
 def _colour(algorithm: str):
-    known = list(ALGORITHMS)
+    known = list(DISPLAY_NAMES)
     index = known.index(algorithm) if algorithm in known else len(known)
     return algorithm_colour(index)
 

@@ -28,8 +28,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ..algorithms.names import display_name
 from ..algorithms.registry import make_algorithm
-from ..analysis.plots import display_name
 from ..analysis.summary import json_ready
 from ..report.webpage import SENSITIVITY_CSS, figure, files_list, head, note, write_page
 from ..run.outputs import write_text_atomic
