@@ -62,6 +62,8 @@ class TestProblem(Problem):
 
     __test__ = False  # not a pytest test class
     objective_sense = "minimise"
+    minimised = True  # a run records its objectives as they are
+    has_episodes = False  # a candidate is a decision vector, evaluated once
 
     def __init__(self, name: str) -> None:
         if not is_test_problem(name):

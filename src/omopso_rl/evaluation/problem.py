@@ -23,6 +23,9 @@ __all__ = ["MORLProblem", "check_bounds", "make_problem"]
 class MORLProblem(Problem):
     """Policy search on one MO-Gymnasium environment (minimisation of negated returns)."""
 
+    minimised = False  # a run records the returns, maximised: the negated objectives
+    has_episodes = True  # a candidate is a policy, evaluated on episodes
+
     def __init__(
         self,
         settings: EvaluationSettings,

@@ -28,7 +28,6 @@ from functools import partial
 from pathlib import Path
 
 import numpy as np
-from pymoo.core.problem import Problem
 
 from ..algorithms.adapter import Progress, RunContext, SearchResult
 from ..algorithms.registry import Entry, check_algorithm, check_settings, lookup, make_algorithm
@@ -43,7 +42,7 @@ from ..core.seeding import derive_seed, evaluation_seed
 from ..core.testproblems import TEST_PROBLEMS, TestProblem, is_test_problem
 from ..core.versions import installed_versions
 from ..evaluation import DEFAULT_ENGINE, EvaluationSettings, check_engine
-from ..evaluation.problem import make_problem
+from ..evaluation.problem import MORLProblem
 from .config import new_config
 from .folder import HISTORY_COLUMNS, RunRecord, place_held_out
 from .held_out import evaluate_held_out
@@ -119,22 +118,12 @@ def front_of(F: np.ndarray, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 NOT_FOR_TEST_PROBLEMS = (*ENVIRONMENT_SETTINGS, "workers", "policy")
 
 
-def build_problem(spec: RunSpec) -> Problem:
-    """The pymoo Problem of ``spec``: a test problem by name, or policy search on an env."""
-    if is_test_problem(spec.env_id):
+def build_problem(spec: RunSpec, context: RunContext) -> TestProblem | MORLProblem:
+    """The pymoo Problem of ``spec``: a test problem by name, or policy search on an env with
+    the context's evaluation settings and seed."""
+    if context.evaluation is None:
         return TestProblem(spec.env_id)
-    return make_problem(
-        spec.env_id,
-        hidden=spec.hidden,
-        episodes=spec.episodes,
-        bounds=spec.bounds,
-        seed=evaluation_seed(evaluation_basis(spec)),
-        engine=spec.engine,
-        workers=spec.workers,
-        max_episode_steps=spec.max_episode_steps,
-        activation=spec.activation,
-        gamma=spec.gamma,
-    )
+    return MORLProblem(context.evaluation, bounds=spec.bounds, seed=context.evaluation_seed)
 
 
 def context_of(spec: RunSpec, progress: Progress | None = None) -> RunContext:
@@ -173,10 +162,9 @@ def run(spec: RunSpec, progress: Progress | None = None) -> RunRecord:
 
 def search(spec: RunSpec, entry: Entry, context: RunContext) -> SearchResult:
     """The pymoo Algorithm of ``entry`` stepped by ``next()`` on the problem of ``spec``."""
-    problem = build_problem(spec)
+    problem = build_problem(spec, context)
     # Records hold maximised returns for environments, minimised objectives for test problems.
-    minimise = isinstance(problem, TestProblem)
-    sign = 1.0 if minimise else -1.0
+    sign = 1.0 if problem.minimised else -1.0
     algorithm = entry.build(spec.pop_size, problem.n_obj, dict(spec.algorithm_options))
     shared = context.initial_population is not None and start_from(
         algorithm, context.initial_population(problem.xl, problem.xu)
@@ -216,7 +204,7 @@ def search(spec: RunSpec, entry: Entry, context: RunContext) -> SearchResult:
         policy=problem.policy_spec,
         history={k: np.asarray(v) for k, v in history.items()},
         history_fronts=history_fronts,
-        evaluation=None if minimise else problem.settings,
+        evaluation=context.evaluation,
         evaluation_calls=problem.n_calls,
         shared_population=shared,
         warnings=run_warnings(problem.counts()),
