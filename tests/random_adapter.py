@@ -1,4 +1,4 @@
-"""A foreign adapter for the tests (tests/test_registry.py): random search over policy vectors.
+"""A foreign adapter for the tests (tests/algorithms/test_registry.py): random search over policy vectors.
 
 It trains on its own, as PGMORL does, without any optional package: each generation draws
 ``pop_size`` policies uniformly in the run's bounds (a paired trial's shared population first),

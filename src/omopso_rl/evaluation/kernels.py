@@ -7,7 +7,7 @@ numpy calls: the observations, the float32 vector rewards (as float64), ``termin
 At a few live episodes those numpy calls cost as much as the physics; here they are one
 loop. The arithmetic is the numpy expressions' own, operation by operation: the same float32
 roundings, the sums of squares in numpy's order (left to right below eight terms), NaN kept
-by the clips. ``tests/test_kernels.py`` checks the results bit for bit against the numpy
+by the clips. ``tests/evaluation/test_kernels.py`` checks the results bit for bit against the numpy
 methods.
 
 Every kernel takes ``(qpos, qvel, warnings, after_reset, rows, ctrl, x_before)`` first: the

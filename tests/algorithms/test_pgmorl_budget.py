@@ -1,7 +1,7 @@
 """PGMORL's budget and schedule (omopso_rl.algorithms.pgmorl_budget): no torch needed.
 
 The rule of docs/pgmorl.md computed from a run's settings, and the environments and options
-refused before a study starts; a real PGMORL run is tested in tests/test_pgmorl.py.
+refused before a study starts; a real PGMORL run is tested in tests/algorithms/test_pgmorl.py.
 """
 
 from __future__ import annotations

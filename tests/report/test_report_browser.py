@@ -16,7 +16,7 @@ from omopso_rl.report import build_report
 
 _SPEC = importlib.util.spec_from_file_location(
     "report_browser_check",
-    Path(__file__).resolve().parents[1] / "benchmarks" / "report_browser_check.py",
+    Path(__file__).resolve().parents[2] / "benchmarks" / "report_browser_check.py",
 )
 check = importlib.util.module_from_spec(_SPEC)
 _SPEC.loader.exec_module(check)

@@ -134,7 +134,7 @@ def _omopso_available() -> bool:
 
 
 def test_paper_and_quick_studies_load():
-    root = Path(__file__).resolve().parents[1] / "studies"
+    root = Path(__file__).resolve().parents[2] / "studies"
     paper_tables = parse_study((root / "paper.toml").read_text())
     assert paper_tables["study"]["algorithms"] == ["omopso", "nsga2", "nsga3", "moead", "smsemoa"]
     # until OMOPSO-RL is importable, check the rest of the files without it
@@ -157,7 +157,7 @@ def test_paper_and_quick_studies_load():
 def test_confirmation_study_repeats_the_bench_budgets_on_fresh_seeds():
     # studies/confirm.toml re-tests the two OMOPSO variants of studies/bench.toml: the same
     # run settings and environments, more trials, and no job seed shared with the bench study.
-    root = Path(__file__).resolve().parents[1] / "studies"
+    root = Path(__file__).resolve().parents[2] / "studies"
     bench, confirm = load_study(root / "bench.toml"), load_study(root / "confirm.toml")
     same = ("environments", "pop_size", "generations", "episodes", "max_episode_steps", "hidden")
     assert all(getattr(bench, key) == getattr(confirm, key) for key in same)
@@ -171,7 +171,7 @@ def test_longer_study_doubles_only_the_generations_on_seeds_of_its_own():
     # studies/longer.toml asks whether the two OMOPSO variants' ordering changes with the
     # budget: the bench study's settings but for twice the generations, and no job seed shared
     # with the bench or the confirmation study.
-    root = Path(__file__).resolve().parents[1] / "studies"
+    root = Path(__file__).resolve().parents[2] / "studies"
     bench, confirm, longer = (
         load_study(root / f"{n}.toml") for n in ("bench", "confirm", "longer")
     )
@@ -187,7 +187,7 @@ def test_paired_study_repeats_the_confirmation_study_paired_on_seeds_of_its_own(
     # studies/paired.toml measures what pairing buys: the confirmation study's settings and
     # algorithms as a paired study, and no job or trial seed shared with the bench, the
     # confirmation or the longer study.
-    root = Path(__file__).resolve().parents[1] / "studies"
+    root = Path(__file__).resolve().parents[2] / "studies"
     bench, confirm, longer, paired = (
         load_study(root / f"{n}.toml") for n in ("bench", "confirm", "longer", "paired")
     )
@@ -215,7 +215,7 @@ def test_pgmorl_paper_studies_give_pgmorl_its_authors_schedule_at_equal_steps(
     from omopso_rl.algorithms import pgmorl_budget
 
     study = load_study(
-        Path(__file__).resolve().parents[1] / "studies" / f"pgmorl-paper-{name}.toml"
+        Path(__file__).resolve().parents[2] / "studies" / f"pgmorl-paper-{name}.toml"
     )
     assert {"pgmorl", "omopso", "omopso-plus", "nsga2", "agemoea2"} <= set(study.algorithms)
     assert study.max_episode_steps == 1000 and study.trials == 5

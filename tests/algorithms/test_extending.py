@@ -21,7 +21,7 @@ from omopso_rl.cli import main
 
 pytestmark = pytest.mark.slow  # runs a study of a researcher's own algorithm
 
-PAGE = Path(__file__).resolve().parents[1] / "docs" / "extending.md"
+PAGE = Path(__file__).resolve().parents[2] / "docs" / "extending.md"
 NAME = "mypackage.mymodule:make"
 
 

@@ -624,9 +624,7 @@ def test_damaged_run_folders_load_or_fail_in_one_line(paths, tmp_path, capsys):
 def small_study(tmp_path_factory):
     """A small synthetic study (two algorithms, two trials, held-out returns)."""
     import json
-    import sys
 
-    sys.path.insert(0, str(Path(__file__).parent))
     from test_report import write_synthetic_run
 
     root = tmp_path_factory.mktemp("small-study") / "study"

@@ -148,7 +148,7 @@ def test_a_study_with_pgmorl_gets_the_table_at_its_rounds(tmp_path, monkeypatch)
     out = synthetic_report(tmp_path, ("omopso", "pgmorl"))
     with open(out / "pgmorl_rounds.csv", newline="") as handle:
         rows = list(csv.DictReader(handle))
-    # the synthetic runs measure at 1,006, 2,006 and 3,006 steps (tests/test_report.py)
+    # the synthetic runs measure at 1,006, 2,006 and 3,006 steps (tests/report/test_report.py)
     assert [(r["steps"], r["algorithm"]) for r in rows[:2]] == [
         ("1006.0", "omopso"),
         ("1006.0", "pgmorl"),

@@ -392,7 +392,7 @@ def test_the_signed_rank_test_of_an_unpaired_study_is_refused(unpaired_reference
 
 
 def _benchmark():
-    path = Path(__file__).resolve().parents[1] / "benchmarks" / "pairing_power.py"
+    path = Path(__file__).resolve().parents[2] / "benchmarks" / "pairing_power.py"
     spec = importlib.util.spec_from_file_location("pairing_power", path)
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)

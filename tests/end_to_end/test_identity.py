@@ -5,7 +5,7 @@ change that alters any of them changes what a seed gives, which no refactoring m
 study runs twice, serially and on two workers, and both must give the pinned files. The
 physics (MuJoCo) and our engines are bit-identical across x86-64 machines (docs/engine.md);
 PGMORL is left out, since torch's float32 kernels differ between CPUs (docs/pgmorl.md: its
-determinism on one machine is tested in tests/test_pgmorl.py).
+determinism on one machine is tested in tests/algorithms/test_pgmorl.py).
 """
 
 from __future__ import annotations

@@ -1,7 +1,7 @@
 """What a reader of the report sees: provenance, legends, the direction of every arrow, the
 decimals of every column, the winner-against-all test, phone-ready page and player.
 
-One synthetic study (tests/test_report.py's: on training returns nsga2 beats omopso beats
+One synthetic study (tests/report/test_report.py's: on training returns nsga2 beats omopso beats
 moead in every trial), reported once with MOEA/D as the reference, so that every other row's
 arrow must say "significantly better than the reference" (↑).
 """
