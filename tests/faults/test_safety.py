@@ -28,7 +28,7 @@ from serial_executor import SerialExecutor
 
 from omopso_rl import study as study_module
 from omopso_rl.core.errors import UserError
-from omopso_rl.jobs import executors
+from omopso_rl.jobs import execution
 from omopso_rl.jobs.execution import Execution
 from omopso_rl.jobs.executors import JobFailure, LocalExecutor
 from omopso_rl.jobs.service import LOCK_FILE, FolderLock
@@ -317,7 +317,7 @@ def test_a_study_that_cannot_write_a_run_stops_with_one_line_and_resumes(
         return real_savez(path, *args, **kwargs)
 
     monkeypatch.setattr("omopso_rl.run.folder.np.savez", full_disk)
-    monkeypatch.setattr(executors, "make_executor", lambda *a, **k: SerialExecutor())
+    monkeypatch.setattr(execution, "make_executor", lambda *a, **k: SerialExecutor())
     code, _, err = cli(capsys, "study", source, "--out", out, "--quiet")
     assert_one_line_error(code, err, "cannot write", "No space left on device")
     assert len(_runs(out)) == 1  # the first run, whole; the second nowhere, not even partly

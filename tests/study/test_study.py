@@ -20,7 +20,7 @@ from omopso_rl import study as study_module
 from omopso_rl.cli import main
 from omopso_rl.core.errors import UserError
 from omopso_rl.core.seeding import derive_seed
-from omopso_rl.jobs import executors
+from omopso_rl.jobs import execution
 from omopso_rl.jobs import service as jobs
 from omopso_rl.jobs.executors import JobFailure, LocalExecutor
 from omopso_rl.run.folder import load_run
@@ -307,7 +307,7 @@ def test_a_failing_job_is_reported_and_the_others_finish(tmp_path, monkeypatch, 
         return real_run(spec, **keywords)
 
     monkeypatch.setattr(jobs, "run_spec", flaky)
-    monkeypatch.setattr(executors, "make_executor", lambda *a, **k: SerialExecutor())
+    monkeypatch.setattr(execution, "make_executor", lambda *a, **k: SerialExecutor())
     code = main(["study", str(source), "--out", str(out), "--quiet"])
     assert code == 1
     failures = json.loads((out / "failures.json").read_text())
@@ -318,7 +318,7 @@ def test_a_failing_job_is_reported_and_the_others_finish(tmp_path, monkeypatch, 
     # fixed: the same command runs only the failed job, and the failure report goes away
     monkeypatch.setattr(jobs, "run_spec", real_run)
     executor = SerialExecutor()
-    monkeypatch.setattr(executors, "make_executor", lambda *a, **k: executor)
+    monkeypatch.setattr(execution, "make_executor", lambda *a, **k: executor)
     assert main(["study", str(source), "--out", str(out), "--quiet"]) == 0
     assert executor.calls == 1
     assert not (out / "failures.json").exists()
