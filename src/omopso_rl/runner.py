@@ -23,6 +23,8 @@ from __future__ import annotations
 
 import platform
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 from functools import partial
 
@@ -30,7 +32,15 @@ import numpy as np
 from pymoo.core.problem import Problem
 
 from .algorithms.adapter import Progress, RunContext, SearchResult
-from .algorithms.registry import Entry, check_algorithm, check_settings, lookup, make_algorithm
+from .algorithms.registry import (
+    ALGORITHMS,
+    Entry,
+    check_algorithm,
+    check_settings,
+    exception_line,
+    lookup,
+    make_algorithm,
+)
 from .archive import non_dominated
 from .envs import check_env_id
 from .errors import UserError
@@ -172,21 +182,27 @@ def search(spec: RunSpec, entry: Entry, context: RunContext) -> SearchResult:
     shared = context.initial_population is not None and start_from(
         algorithm, context.initial_population(problem.xl, problem.xu)
     )
-    algorithm.setup(
-        problem,
-        termination=("n_gen", spec.generations + 1),
-        seed=derive_seed(spec.seed, "algorithm"),
-        verbose=False,
-    )
+    # a researcher's algorithm (outside the table) that fails is one line naming it and what
+    # failed; a failure of the package's own algorithms is a bug, and keeps its traceback
+    own = entry.name in ALGORITHMS
+    with _failing(entry, own, "its setup"):
+        algorithm.setup(
+            problem,
+            termination=("n_gen", spec.generations + 1),
+            seed=derive_seed(spec.seed, "algorithm"),
+            verbose=False,
+        )
     history: dict[str, list[float]] = {name: [] for name in HISTORY_COLUMNS}
     history_fronts: dict[int, np.ndarray] = {}
     start = time.perf_counter()
     generation = 0
     F = X = np.empty((0, 0))
-    while algorithm.has_next():
-        algorithm.next()
-        opt = algorithm.opt
-        F, X = front_of(opt.get("F"), opt.get("X"))
+    while True:
+        with _failing(entry, own, f"generation {generation}"):
+            if not algorithm.has_next():
+                break
+            algorithm.next()
+        F, X = _front_of_result(entry, algorithm.opt, generation, problem)
         counts = problem.counts()
         row = {
             "generation": generation,
@@ -212,6 +228,41 @@ def search(spec: RunSpec, entry: Entry, context: RunContext) -> SearchResult:
         shared_population=shared,
         warnings=run_warnings(problem.counts()),
     )
+
+
+@contextmanager
+def _failing(entry: Entry, own: bool, stage: str) -> Iterator[None]:
+    """An exception of a researcher's algorithm during ``stage`` as a one-line UserError."""
+    try:
+        yield
+    except (UserError, MemoryError):
+        raise
+    except Exception as error:
+        if own:
+            raise
+        raise UserError(
+            f"algorithm {entry.name!r} failed in {stage}: {exception_line(error)}"
+        ) from None
+
+
+def _front_of_result(
+    entry: Entry, opt, generation: int, problem: Problem
+) -> tuple[np.ndarray, np.ndarray]:
+    """The front of ``algorithm.opt`` after ``generation``; a one-line UserError where it holds
+    no solution, or solutions of the wrong shape (a researcher's algorithm)."""
+    F = None if opt is None else opt.get("F")
+    X = None if opt is None else opt.get("X")
+    try:
+        F = np.asarray(F, dtype=np.float64)
+        X = np.asarray(X, dtype=np.float64)
+    except (TypeError, ValueError):
+        F = X = np.empty(0)
+    if F.ndim != 2 or X.ndim != 2 or not len(F) or F.shape[1] != problem.n_obj:
+        raise UserError(
+            f"algorithm {entry.name!r} gave an empty result in generation {generation} (its "
+            f"opt holds no solution with {problem.n_obj} objectives): nothing to write"
+        )
+    return front_of(F, X)
 
 
 def record(spec: RunSpec, result: SearchResult) -> RunRecord:

@@ -68,8 +68,14 @@ class Entry:
             check_options(self.name, factory, options, exclude=_POSITIONAL)
         try:
             algorithm = factory(pop_size, n_obj, **options)
+        except UserError:
+            raise
         except TypeError as error:
             raise UserError(f"bad option for algorithm {self.name!r}: {error}") from None
+        except Exception as error:  # the factory's own failure (a researcher's code)
+            raise UserError(
+                f"algorithm {self.name!r}: its factory failed: {exception_line(error)}"
+            ) from None
         if not isinstance(algorithm, Algorithm):
             raise UserError(
                 f"algorithm {self.name!r}: its factory returned {type(algorithm).__name__}, "
@@ -140,6 +146,25 @@ def check_options(name: str, function: Callable, options: dict, exclude=()) -> d
     return _check_options(name, function, options, exclude)
 
 
+def exception_line(error: BaseException) -> str:
+    """``"Type: message"`` of ``error`` in one line (the first line of its message)."""
+    lines = str(error).strip().splitlines()
+    return f"{type(error).__name__}: {lines[0]}" if lines else type(error).__name__
+
+
+def _import_failure(name: str, module: str, error: ImportError) -> str:
+    """Why importing ``module`` failed: the module itself is missing, or one that it imports."""
+    missing = getattr(error, "name", None)
+    if isinstance(error, ModuleNotFoundError) and missing is not None:
+        if missing == module or module.startswith(f"{missing}."):
+            return f"algorithm {name!r}: no module {missing!r}"
+        return (
+            f"algorithm {name!r}: module {module!r} fails to import: it imports {missing!r}, "
+            "which is not installed"
+        )
+    return f"algorithm {name!r}: module {module!r} fails to import ({exception_line(error)})"
+
+
 def _takes_any_keyword(function: Callable) -> bool:
     return any(p.kind == p.VAR_KEYWORD for p in inspect.signature(function).parameters.values())
 
@@ -174,7 +199,7 @@ def resolve_factory(name: str) -> Callable:
             factory = point.load()
         except Exception as error:  # an installed package that does not import
             raise UserError(
-                f"algorithm {name!r} ({point.value}) cannot be loaded: {error}"
+                f"algorithm {name!r} ({point.value}) cannot be loaded: {exception_line(error)}"
             ) from None
     else:
         module, _, attribute = name.partition(":")
@@ -183,11 +208,10 @@ def resolve_factory(name: str) -> Callable:
         try:
             imported = import_module(module)
         except ImportError as error:
-            raise UserError(f"algorithm {name!r}: no module {module!r} ({error})") from None
+            raise UserError(_import_failure(name, module, error)) from None
         except Exception as error:  # a module that fails while it is imported
-            message = f"{type(error).__name__}: {error}".splitlines()[0]
             raise UserError(
-                f"algorithm {name!r}: module {module!r} fails to import ({message})"
+                f"algorithm {name!r}: module {module!r} fails to import ({exception_line(error)})"
             ) from None
         factory = imported
         for part in attribute.split("."):
