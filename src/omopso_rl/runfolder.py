@@ -7,10 +7,12 @@ destination and renamed into place once every file is written.
 from __future__ import annotations
 
 import csv
+import io
 import json
 import os
 import shutil
 import tempfile
+import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -272,10 +274,22 @@ def spec_options(spec: PolicySpec) -> dict:
     return {key: value for key, value in spec.to_dict().items() if key in OPTIONAL_FIELDS}
 
 
+def _read_text(path: Path) -> str:
+    """The text of one of the folder's files: UTF-8 without a byte-order mark."""
+    data = path.read_bytes()
+    if data.startswith(b"\xef\xbb\xbf"):
+        raise ValueError(f"{path.name} starts with a byte-order mark; save it as UTF-8 without one")
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as error:
+        raise ValueError(
+            f"{path.name} is not UTF-8 text (byte {error.start} is {data[error.start]:#04x})"
+        ) from None
+
+
 def _read_csv(path: Path) -> tuple[list[str], np.ndarray]:
     """Header and body of one of the folder's CSV files; every value a finite real number."""
-    with open(path, newline="") as handle:
-        rows = list(csv.reader(handle))
+    rows = list(csv.reader(io.StringIO(_read_text(path), newline="")))
     if not rows:
         raise ValueError(f"{path.name} is empty")
     header, body = rows[0], rows[1:]
@@ -285,7 +299,10 @@ def _read_csv(path: Path) -> tuple[list[str], np.ndarray]:
                 f"{path.name} line {line} has {len(row)} values where the header names "
                 f"{len(header)}"
             )
-    data = np.array([[float(v) for v in row] for row in body], dtype=np.float64)
+    try:
+        data = np.array([[float(v) for v in row] for row in body], dtype=np.float64)
+    except ValueError as error:
+        raise ValueError(f"{path.name}: {error}") from None
     data = data.reshape(len(body), len(header))
     bad = np.argwhere(~np.isfinite(data))
     if len(bad):
@@ -295,6 +312,19 @@ def _read_csv(path: Path) -> tuple[list[str], np.ndarray]:
             f"({header[column]}): every value must be a finite number"
         )
     return header, data
+
+
+def _check_header(name: str, header: list[str], expected: list[str]) -> None:
+    """Refuse a CSV header other than ``expected``, naming the file and both headers."""
+    if list(header) != list(expected):
+        raise ValueError(
+            f"{name} has the columns {','.join(header)!r}, expected {','.join(expected)!r}"
+        )
+
+
+def _is_npz(path: Path) -> bool:
+    """Whether ``path`` is a zip archive, as numpy's ``.npz`` files are (never unpickled)."""
+    return zipfile.is_zipfile(path)
 
 
 def _check_integers(values: np.ndarray) -> None:
@@ -328,9 +358,16 @@ def load_run(path: str | Path) -> RunRecord:
     missing = [name for name in RUN_FILES if not (path / name).is_file()]
     if missing:
         raise UserError(f"{path} is not a complete run folder (missing {', '.join(missing)})")
+    reading = "config.json"  # the file being read, named by every message about it
     try:
-        config = json.loads((path / "config.json").read_text(), parse_constant=_strict_constant)
+        config = json.loads(_read_text(path / "config.json"), parse_constant=_strict_constant)
+        if not isinstance(config, dict):
+            raise ValueError(f"holds a JSON {type(config).__name__}, not an object")
+        reading = "front.csv"
         names, front = _read_csv(path / "front.csv")
+        reading = "policies.npz"
+        if not _is_npz(path / "policies.npz"):
+            raise ValueError("is not an .npz archive (numpy's savez format)")
         with np.load(path / "policies.npz", allow_pickle=False) as npz:
             weights = npz["weights"]
             _check_weights(weights)
@@ -341,29 +378,36 @@ def load_run(path: str | Path) -> RunRecord:
                     {k: npz[k].tolist() for k in npz.files if k != "weights"}
                 )
             policies_env = str(npz["env_id"]) if "env_id" in npz.files else None
+        reading = "history.csv"
         header, table = _read_csv(path / "history.csv")
+        _check_header("history.csv", header, list(HISTORY_COLUMNS))
         _check_integers(table[:, [i for i, n in enumerate(header) if n != "wall_time_s"]])
         history = {
             name: table[:, i] if name == "wall_time_s" else table[:, i].astype(np.int64)
             for i, name in enumerate(header)
         }
+        reading = "history_fronts.csv"
         fronts_header, fronts_table = _read_csv(path / "history_fronts.csv")
+        _check_header("history_fronts.csv", fronts_header, ["generation", *names])
         _check_integers(fronts_table[:, :1])
         generations = fronts_table[:, 0].astype(int)
         history_fronts = {
             int(g): fronts_table[generations == g, 1:] for g in np.unique(generations)
         }
-        if list(header) != list(HISTORY_COLUMNS) or fronts_header[1:] != names:
-            raise ValueError("unexpected columns")
+        reading = ""  # the checks across files name the files they compare
         n_var = config.get("n_var") if policy is None else policy.n_weights
         if len(weights) != len(front) or weights.shape[1] != n_var:
             raise ValueError("policies.npz does not match front.csv")
         read_config(config, names, policy, policies_env)
+        reading = HELD_OUT_FILE
         held_out = _read_held_out(path, config, names, front)
     except UserError:
         raise
     except Exception as error:  # any parse failure means a corrupt folder
-        raise UserError(f"{path} is a corrupt run folder: {error}") from None
+        message = str(error) or type(error).__name__
+        if reading and not message.startswith(reading):
+            message = f"{reading}: {message}"
+        raise UserError(f"{path} is a corrupt run folder: {message}") from None
     return RunRecord(
         config=config,
         objective_names=names,
@@ -429,8 +473,12 @@ def _read_held_out(path: Path, config: dict, names: list[str], front: np.ndarray
     if not (path / HELD_OUT_FILE).is_file():
         raise ValueError(f"config.json describes held-out returns but {HELD_OUT_FILE} is missing")
     header, held_out = _read_csv(path / HELD_OUT_FILE)
-    if header != names or held_out.shape != front.shape:
-        raise ValueError(f"{HELD_OUT_FILE} does not match front.csv")
+    _check_header(HELD_OUT_FILE, header, names)
+    if held_out.shape != front.shape:
+        raise ValueError(
+            f"{HELD_OUT_FILE} does not match front.csv: {len(held_out)} policies where "
+            f"front.csv has {len(front)}"
+        )
     return held_out
 
 
@@ -440,11 +488,22 @@ def is_partial(path: Path) -> bool:
 
 
 def find_runs(root: str | Path) -> list[Path]:
-    """Every complete run folder under ``root`` (those holding a config.json), sorted."""
+    """Every complete run folder under ``root`` (those holding a config.json), sorted.
+
+    Symbolic links to folders are followed, as a study follows them when it counts its runs
+    (a folder reached twice, or a link back to a folder above it, is read once).
+    """
     root = Path(root)
     found = []
-    for config in sorted(root.rglob("config.json")):
-        folder = config.parent
-        if not any(is_partial(p) for p in [folder, *folder.parents]) and folder != root.parent:
+    seen: set[str] = set()
+    for directory, subdirectories, files in os.walk(root, followlinks=True):
+        folder = Path(directory)
+        real = os.path.realpath(folder)
+        if real in seen or is_partial(folder):
+            subdirectories[:] = []
+            continue
+        seen.add(real)
+        subdirectories[:] = sorted(d for d in subdirectories if not is_partial(folder / d))
+        if "config.json" in files and (folder / "config.json").is_file():
             found.append(folder)
-    return found
+    return sorted(found)
