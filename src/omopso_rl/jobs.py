@@ -103,7 +103,18 @@ def stored_identity(out: Path, marker: str) -> dict | None:
         identity = stored["identity"]
     except (ValueError, KeyError, TypeError):
         raise UserError(f"{path} is corrupt; move it away or choose another --out") from None
+    # a file without "format" predates it: the first format
+    version = stored.get("format", FORMAT_VERSION)
+    if type(version) is not int or version != FORMAT_VERSION:
+        raise UnknownFormat(
+            f"{path} has format {version!r}, which this omopso-rl does not read (it reads "
+            f"format {FORMAT_VERSION}); use the omopso-rl that wrote it, or another --out"
+        )
     return identity
+
+
+class UnknownFormat(UserError):
+    """A folder's identity file of a format this version does not read."""
 
 
 def source_identity(source: str | None) -> dict:
@@ -150,9 +161,10 @@ def open_folder(
             )
             write_json(out / marker, stored)
         elif found:
+            found = _explained(out, marker, kind, identity, theirs, grown)
             raise UserError(
                 f"{out} holds a {kind} with other settings ({'; '.join(found)}); "
-                "use another --out, or the settings it was started with"
+                "use another --out, or the folder's settings"
             )
         return
     if any(p.name != LOCK_FILE for p in out.iterdir()):
@@ -167,6 +179,33 @@ def open_folder(
             "versions": package_versions(),
         },
     )
+
+
+def _explained(
+    out: Path, marker: str, kind: str, mine: dict, theirs: dict, grown: list[str]
+) -> list[str]:
+    """The differences that stop ``mine`` from opening ``out`` (a grown count is allowed and
+    left out), each changed since the folder was started said with the command that did it."""
+    try:
+        amended = json.loads((Path(out) / marker).read_text()).get("amended", [])
+    except (OSError, ValueError, AttributeError):
+        amended = []
+    by = {
+        key: entry.get("by")
+        for entry in amended
+        if isinstance(entry, dict)
+        for key in entry
+        if key not in ("by", "at")
+    }
+    found = []
+    for key in sorted(set(mine) | set(theirs)):
+        if key in grown or mine.get(key) == theirs.get(key):
+            continue
+        text = f"{key}: {mine.get(key)!r} here, {theirs.get(key)!r} there"
+        if key in by:
+            text += f" (set by omopso-rl {by[key]} since the {kind} started)"
+        found.append(text)
+    return found
 
 
 def amend_identity(out: Path, marker: str, values: dict, by: str) -> None:

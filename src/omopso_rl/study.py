@@ -19,6 +19,7 @@ Starting the same study again runs only the jobs without a run folder.
 
 from __future__ import annotations
 
+import sys
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -197,16 +198,25 @@ def build_study(data: dict, source: str = "study file", overrides: dict | None =
     for key in ("seed", "environments", "algorithms", "trials"):
         if key not in head:
             raise UserError(f"{source}: [study] needs {key!r}")
-    environments = check_names(source, "study.environments", head["environments"])
-    algorithms = check_names(source, "study.algorithms", head["algorithms"])
-    try:
-        for env_id in environments:
+    given = {key for key, value in (overrides or {}).items() if value is not None}
+    # a mistake in --envs or --algorithms is the command line's, not the file's
+    where = {
+        key: option if key in given else source
+        for key, option in (("environments", "--envs"), ("algorithms", "--algorithms"))
+    }
+    environments = check_names(where["environments"], "study.environments", head["environments"])
+    algorithms = check_names(where["algorithms"], "study.algorithms", head["algorithms"])
+    for env_id in environments:
+        try:
             if not is_test_problem(env_id):  # pymoo's test problems run like environments
                 check_env_id(env_id)
-        for name in algorithms:
+        except UserError as error:
+            raise UserError(f"{where['environments']}: {error}") from None
+    for name in algorithms:
+        try:
             check_algorithm(name)
-    except UserError as error:
-        raise UserError(f"{source}: {error}") from None
+        except UserError as error:
+            raise UserError(f"{where['algorithms']}: {error}") from None
     if head["trials"] < 1:
         raise UserError(f"{source}: study.trials must be at least 1, got {head['trials']}")
     if head["seed"] < 0:
@@ -218,6 +228,13 @@ def build_study(data: dict, source: str = "study file", overrides: dict | None =
     engine = run.get("engine")
     executor, workers = check_execution(source, execution)
     options = data.get("algorithm_options", {})
+    unused = [name for name in options if name not in algorithms]
+    if unused:
+        print(
+            f"omopso-rl: warning: {source}: [algorithm_options] of {', '.join(unused)} "
+            f"ignored: not an algorithm of this study ({', '.join(algorithms)})",
+            file=sys.stderr,
+        )
     study = Study(
         name=head.get("name", Path(source).stem),
         seed=head["seed"],

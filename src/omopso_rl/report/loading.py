@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import UserError
-from ..jobs import stored_identity
+from ..jobs import UnknownFormat, stored_identity
 from ..runfolder import find_runs, load_run, settings_conflict
 from ..testproblems import is_test_problem, maximised
 
@@ -168,6 +168,8 @@ def check_one_study(results_dir: Path, records: list) -> None:
     for marker in sorted(results_dir.rglob("study.json")):
         try:
             identity = stored_identity(marker.parent, marker.name)
+        except UnknownFormat:
+            raise  # a study's file, of a format that this version cannot vouch for
         except UserError:
             continue  # not a study's identity file
         if identity is None:
@@ -254,6 +256,7 @@ class StudyRuns:
     paired: bool  # a paired study (:func:`is_paired`)
     test: str  # the test of Table 1's arrows (:func:`choose_test`)
     held_out_episodes: int | None  # with held-out returns (:func:`require_held_out`)
+    order: list[str] | None = None  # the study's own algorithm order (its study.json)
 
 
 def load_study(
@@ -270,4 +273,20 @@ def load_study(
     runs, skipped = load_results(results_dir, warn, trials)
     paired, test = choose_test(runs, test)
     held_out_episodes = require_held_out(runs, results_dir) if returns == "held-out" else None
-    return StudyRuns(results_dir, runs, skipped, paired, test, held_out_episodes)
+    order = study_order(Path(results_dir))
+    return StudyRuns(results_dir, runs, skipped, paired, test, held_out_episodes, order)
+
+
+def study_order(results_dir: Path) -> list[str] | None:
+    """The algorithms of the study at ``results_dir`` in its own order (its study.json's),
+    or None where there is no readable one."""
+    try:
+        identity = stored_identity(results_dir, "study.json")
+    except UnknownFormat:
+        raise
+    except UserError:
+        return None
+    algorithms = (identity or {}).get("algorithms")
+    if isinstance(algorithms, list) and all(isinstance(a, str) for a in algorithms):
+        return list(algorithms)
+    return None
