@@ -27,6 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .envs import check_env_id, describe
 from .errors import UserError
 from .evaluation import EvaluationSettings, evaluate
 from .runconfig import RunConfig
@@ -127,8 +128,25 @@ def training_calls_of(record: RunRecord) -> int:
     return int(evaluations[-1]) if evaluations is not None and len(evaluations) else 0
 
 
+def check_objectives(record: RunRecord) -> None:
+    """Raise a one-line UserError unless the run's objectives are its environment's: a run
+    folder claiming another number of objectives cannot be replayed there."""
+    check_env_id(record.env_id)
+    n_obj = describe(record.env_id)[2]
+    if len(record.objective_names) != n_obj:
+        raise UserError(
+            f"{record.path}: its front has {len(record.objective_names)} objectives "
+            f"({', '.join(record.objective_names)}) where {record.env_id} has {n_obj}; "
+            "it is no run of this environment"
+        )
+
+
 def add_held_out(
-    path: str | Path, episodes: int = DEFAULT_EPISODES, workers: int = 1, force: bool = False
+    path: str | Path,
+    episodes: int = DEFAULT_EPISODES,
+    workers: int = 1,
+    force: bool = False,
+    record: RunRecord | None = None,
 ) -> bool:
     """Add held-out returns to the run folder ``path``; False where it already holds them (or
     where held-out evaluation does not apply: a deterministic test problem).
@@ -138,9 +156,10 @@ def add_held_out(
     of episodes are replaced only with ``force``.
     """
     path = Path(path)
-    record = load_run(path)
+    record = load_run(path) if record is None else record
     if record.policy is None:  # a deterministic test problem: nothing to hold out
         return False
+    check_objectives(record)
     current = record.config.get("held_out")
     if record.held_out is not None and current is not None:
         if int(current.get("episodes", -1)) == episodes:
@@ -163,5 +182,11 @@ def add_held_out(
         episodes=episodes,
         avoid_calls=None if paired is None else int(paired["avoided_calls"]),
     )
+    # what --force was checked against must still hold now that the returns are known
+    if load_run(path).config.get("held_out") != current:
+        raise UserError(
+            f"{path}: its held-out returns were changed while these were evaluated; nothing "
+            "was written, run the command again"
+        )
     update_held_out(path, record, held_out.returns, held_out.info)
     return True

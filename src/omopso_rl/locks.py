@@ -124,3 +124,32 @@ def sibling_lock(path: str | Path, kind: str) -> FolderLock:
     """A lock on ``path`` taken beside it (``.<name>.lock``): for a folder replaced whole."""
     path = Path(path)
     return FolderLock(path.parent, kind=kind, name=f".{path.name}.lock", subject=path)
+
+
+class DirectoryLock:
+    """An exclusive ``flock`` on a folder itself (its directory file): nothing is written in
+    it or beside it, so a run folder holds only its own files. A second process is refused
+    with a one-line UserError saying that ``kind`` is under way there."""
+
+    def __init__(self, path: str | Path, kind: str) -> None:
+        self.path = Path(path)
+        self.kind = kind
+        self._fd: int | None = None
+
+    def __enter__(self) -> DirectoryLock:
+        fd = os.open(self.path, os.O_RDONLY | os.O_DIRECTORY)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            os.close(fd)
+            raise UserError(
+                f"{self.path} is in use by another omopso-rl process ({self.kind}); wait for "
+                "it to end, or stop it, and run this command again"
+            ) from None
+        self._fd = fd
+        return self
+
+    def __exit__(self, *exc) -> None:
+        if self._fd is not None:
+            os.close(self._fd)
+            self._fd = None

@@ -12,6 +12,7 @@ import numpy as np
 from ..envs import check_env_id, describe
 from ..errors import UserError
 from ..evaluation import evaluate
+from ..heldout import check_objectives
 from ..outputs import EVALUATION_CSV, check_output, write_text_atomic
 from ..policies import PolicySpec
 from ..resources import cap_workers, check_memory
@@ -70,6 +71,7 @@ def run(args: argparse.Namespace) -> int:
     record = load_run(args.run_dir)
     policy = require_policies(record, "evaluate")
     check_env_id(record.env_id)
+    check_objectives(record)
     observation_space, action_space, _ = describe(record.env_id)
     expected = PolicySpec.from_spaces(
         observation_space, action_space, policy.hidden, policy.activation

@@ -10,7 +10,8 @@ from tqdm import tqdm
 
 from ..errors import UserError
 from ..heldout import DEFAULT_EPISODES, add_held_out
-from ..jobs import FolderLock, amend_identity
+from ..jobs import FolderLock, amend_identity, stored_identity
+from ..locks import DirectoryLock
 from ..outputs import writing
 from ..resources import cap_workers, check_memory
 from ..runfolder import find_runs, load_run
@@ -82,13 +83,17 @@ def run(args: argparse.Namespace) -> int:
         break
     if note:
         print(f"omopso-rl: note: {note}", file=sys.stderr)
-    # A study folder is written by one process at a time (docs/outputs.md).
-    lock = FolderLock(root, kind="held-out evaluation") if (root / STUDY_FILE).is_file() else None
+    # A study folder is written by one process at a time (docs/outputs.md), and so is a run
+    # folder inside it: the study that holds RESULTS_DIR (or a folder above it) is locked.
+    study = enclosing_study(root)
+    if study is not None:
+        stored_identity(study, STUDY_FILE)  # a study of a format this version reads
+    lock = FolderLock(study, kind="held-out evaluation") if study is not None else None
     if lock is not None:
         lock.acquire()
     try:
         code = _add(args, root, folders, workers)
-        if lock is not None and code == 0:
+        if study == root and lock is not None and code == 0:
             # every run of the study now holds held-out returns over --episodes episodes:
             # so does its identity, and runs added later by the study get the same
             amend_identity(root, STUDY_FILE, {"held_out_episodes": args.episodes}, "held-out")
@@ -98,15 +103,30 @@ def run(args: argparse.Namespace) -> int:
             lock.release()
 
 
+def enclosing_study(root: Path) -> Path | None:
+    """The study folder that is ``root`` or holds it (None: a run folder on its own)."""
+    for folder in (root, *root.absolute().parents):
+        if (folder / STUDY_FILE).is_file():
+            return root if folder == root.absolute() else folder
+    return None
+
+
 def _add(args, root, folders, workers) -> int:
-    added = present = 0
+    added = present = not_applicable = 0
     failed: list[str] = []
     bar = tqdm(folders, unit="run", file=sys.stderr, dynamic_ncols=True, disable=args.quiet)
     for folder in bar:
         bar.set_postfix_str(str(folder.relative_to(root)) if folder != root else folder.name)
         try:
-            with writing(folder):
-                done = add_held_out(folder, args.episodes, workers=workers, force=args.force)
+            # one held-out evaluation of a run folder at a time, its --force checked under it
+            with DirectoryLock(folder, "held-out evaluation"), writing(folder):
+                record = load_run(folder)
+                if record.policy is None:  # a test problem: held-out returns do not apply
+                    not_applicable += 1
+                    continue
+                done = add_held_out(
+                    folder, args.episodes, workers=workers, force=args.force, record=record
+                )
             if done:
                 added += 1
             else:
@@ -115,9 +135,14 @@ def _add(args, root, folders, workers) -> int:
             failed.append(str(error))
             tqdm.write(f"omopso-rl: error: {error}", file=sys.stderr)
     bar.close()
+    tests = (
+        f", {not_applicable} on test problems (no episodes: held-out returns do not apply)"
+        if not_applicable
+        else ""
+    )
     print(
         f"held-out returns over {args.episodes} episodes: {added} run(s) added, "
-        f"{present} already had them, {len(failed)} failed"
+        f"{present} already had them{tests}, {len(failed)} failed"
     )
     if failed:
         print(
