@@ -59,6 +59,7 @@ BY_DEST = {
     "policies": ["", "abc", "-1", "99", "1,,x", "0,,1", "0,", "knees"],
     "envs": ["mo-swimmer-v5,", *UNINSTALLED],
     "algorithms": ["nsga2,,moead"],
+    "reference": ["", "nope", "NSGA2"],  # not an algorithm of the results
     "reuse": ["", "{missing}", "{file}", "{dir}", "{foreign}", "{results}"],
 }
 OUT_BY_COMMAND = {

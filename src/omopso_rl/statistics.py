@@ -104,11 +104,33 @@ class Observation:
     value: float
 
 
-def order_algorithms(names: Iterable[str]) -> list[str]:
-    """The paper's algorithm order, unknown names after it in alphabetical order."""
+def order_algorithms(names: Iterable[str], order: Sequence[str] = ()) -> list[str]:
+    """``names`` in ``order`` (a study's own), then the others in the paper's algorithm order,
+    unknown names after it in alphabetical order."""
     names = set(names)
-    known = [a for a in ALGORITHM_ORDER if a in names]
-    return known + sorted(names - set(known))
+    first = [a for a in dict.fromkeys(order) if a in names]
+    known = [a for a in ALGORITHM_ORDER if a in names and a not in first]
+    return first + known + sorted(names - set(known) - set(first))
+
+
+def choose_reference(reference: str | None, algorithms: Sequence[str]) -> tuple[str, str | None]:
+    """The reference algorithm among ``algorithms`` (in their order) and a note where it is
+    not the one asked for: ``reference`` itself (a one-line UserError where it is not one of
+    them), else :data:`REFERENCE_ALGORITHM`, else the first of ``algorithms``."""
+    if reference is not None:
+        if reference not in algorithms:
+            raise UserError(
+                f"the reference algorithm {reference!r} is not an algorithm of these results; "
+                f"choose one of {', '.join(algorithms)}"
+            )
+        return reference, None
+    if REFERENCE_ALGORITHM in algorithms or not algorithms:
+        return REFERENCE_ALGORITHM, None
+    chosen = algorithms[0]
+    return chosen, (
+        f"the default reference algorithm, {REFERENCE_ALGORITHM}, is not among these results: "
+        f"the reference is {chosen}, the first algorithm in the table's order"
+    )
 
 
 def order_environments(names: Iterable[str]) -> list[str]:
@@ -248,10 +270,11 @@ def group(observations: Iterable[Observation]) -> dict[str, dict[str, dict[str, 
 def summarise(
     observations: Iterable[Observation],
     alpha: float = ALPHA,
-    reference: str = REFERENCE_ALGORITHM,
+    reference: str | None = None,
     test: str = "rank-sum",
     paired: bool = False,
     indicators: Sequence[str] = INDICATOR_NAMES,
+    order: Sequence[str] | None = None,
 ) -> dict:
     """Every statistic of the paper's Table 1 and Figure 3, as a JSON-ready dict.
 
@@ -263,7 +286,11 @@ def summarise(
     study) the summary also says ``paired`` and ``test``, and each tested cell has its
     ``paired_effect``; without, it is what it was before paired studies existed.
     ``indicators``: those summarised (Table 1's by default; the report's Table 2 has EUM and
-    cardinality), the other observations left out.
+    cardinality), the other observations left out. ``reference`` must be one of the
+    algorithms observed (a one-line UserError otherwise); None: :data:`REFERENCE_ALGORITHM`
+    where it was observed, else the first algorithm of the order (the summary's
+    ``reference_note`` then says so). ``order``: the algorithms' order (a study's own, e.g.);
+    those it leaves out follow in :func:`order_algorithms`' order.
     """
     if test not in TESTS:
         raise UserError(f"unknown test {test!r}; choose one of {', '.join(TESTS)}")
@@ -275,9 +302,9 @@ def summarise(
     if not grouped:
         raise UserError("no observations to summarise")
     indicators = [i for i in indicators if i in grouped]
-    algorithms = order_algorithms(
-        {a for envs in grouped.values() for c in envs.values() for a in c}
-    )
+    observed = {a for envs in grouped.values() for c in envs.values() for a in c}
+    algorithms = order_algorithms(observed, order or ())
+    reference, note = choose_reference(reference, algorithms)
     environments = order_environments({e for envs in grouped.values() for e in envs})
     summary: dict = {
         "algorithms": algorithms,
@@ -286,6 +313,8 @@ def summarise(
         "alpha": alpha,
         "reference_algorithm": reference,
     }
+    if note:
+        summary["reference_note"] = note
     if paired:
         summary.update(paired=True, test=test)
     pooled_values, pooled_sense, pooled_blocks = [], [], []

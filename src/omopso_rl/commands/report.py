@@ -5,7 +5,6 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from ..algorithms.registry import ALGORITHMS
 from ..errors import UserError
 from ..outputs import REPORT_FOLDER, check_output, writing
 from ..report import build_report
@@ -50,10 +49,10 @@ def add_parser(subparsers) -> None:
     )
     parser.add_argument(
         "--reference",
-        choices=list(ALGORITHMS),
-        default="omopso",
-        help="the algorithm tested against every other one for Table 1's arrows "
-        "(default: %(default)s)",
+        default=None,
+        help="the algorithm tested against every other one, one of the results' algorithms "
+        "(a registered name, package.module:function or an installed package's name; default: "
+        "omopso, else the first algorithm in the table's order, said in a warning)",
     )
     parser.add_argument(
         "--test",
@@ -92,7 +91,8 @@ def _command(args: argparse.Namespace) -> list[str]:
     if args.out is not None:
         command += ["--out", str(args.out)]
     command += ["--x-axis", args.x_axis, "--returns", args.returns, "--hv", args.hv]
-    command += ["--reference", args.reference]
+    if args.reference is not None:
+        command += ["--reference", args.reference]
     if args.test is not None:
         command += ["--test", args.test]
     if args.first_trials is not None:

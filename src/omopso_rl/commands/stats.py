@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 
-from ..algorithms.registry import ALGORITHMS
 from ..outputs import STATS_JSON, check_output, write_text_atomic
 from ..statistics import read_table, summarise
 from .common import open_unit_float
@@ -35,9 +35,10 @@ def add_parser(subparsers) -> None:
     )
     parser.add_argument(
         "--reference",
-        choices=list(ALGORITHMS),
-        default="omopso",
-        help="the algorithm tested against every other one (default: %(default)s)",
+        default=None,
+        help="the algorithm tested against every other one, one of the results' algorithms "
+        "(a registered name, package.module:function or an installed package's name; default: "
+        "omopso, else the first algorithm in the table's order, said in a warning)",
     )
     parser.set_defaults(handler=run)
 
@@ -45,6 +46,8 @@ def add_parser(subparsers) -> None:
 def run(args: argparse.Namespace) -> int:
     out = check_output(args.out, STATS_JSON, args.force) if args.out is not None else None
     summary = summarise(read_table(args.table), alpha=args.alpha, reference=args.reference)
+    if "reference_note" in summary:
+        print(f"omopso-rl: warning: {summary['reference_note']}", file=sys.stderr)
     text = json.dumps(summary, indent=2) + "\n"
     if out is None:
         print(text, end="")

@@ -47,7 +47,7 @@ from ..locks import sibling_lock
 from ..opengl import check_opengl
 from ..outputs import REPORT_FOLDER, building, check_output, remove_leftovers, writing
 from ..render import Rendering, check_video_writer
-from ..statistics import REFERENCE_ALGORITHM, TESTS
+from ..statistics import TESTS
 from .compute import ReportNumbers, compute
 from .figures import best_trial_fronts
 from .files import write_files
@@ -105,7 +105,7 @@ def build_report(
     warn: Warn = warn_stderr,
     returns: str = "held-out",
     hv: str = "bounds",
-    reference_algorithm: str = REFERENCE_ALGORITHM,
+    reference_algorithm: str | None = None,
     videos: bool = False,
     video_rendering: Rendering | None = None,
     progress: bool = True,
@@ -119,7 +119,8 @@ def build_report(
     ``returns``: ``"held-out"`` (each run's final set re-evaluated on held-out episodes; every
     run must have them) or ``"training"``. ``hv``: ``"bounds"`` (normalised with the bounds of
     every final set of the environment, reference point 1.1) or ``"reference-front"``.
-    ``reference_algorithm``: the algorithm whose tests against the others give Table 1's arrows;
+    ``reference_algorithm``: the algorithm whose tests against the others give Table 1's arrows
+    (one of the study's; None: :func:`~omopso_rl.statistics.choose_reference`'s rule);
     ``test``: ``"rank-sum"`` or ``"signed-rank"`` (paired by trial, only for a paired study);
     None: the signed-rank test for a paired study, the rank-sum test otherwise.
     ``videos``: also render the extremes and the knee of each algorithm's best trial (with

@@ -138,7 +138,7 @@ def compute(
     x_axis: str,
     returns: str,
     hv: str,
-    reference_algorithm: str,
+    reference_algorithm: str | None,
     warn: Warn,
 ) -> ReportNumbers:
     """Every number of the report of ``study`` (see :func:`~omopso_rl.report.build_report`
@@ -161,8 +161,15 @@ def compute(
     utility_rows = utility.final_rows(runs, finals)
     observations = [Observation(*row) for row in finals_rows]
     summary = summarise(
-        observations, reference=reference_algorithm, test=study.test, paired=study.paired
+        observations,
+        reference=reference_algorithm,
+        test=study.test,
+        paired=study.paired,
+        order=study.order,
     )
+    reference_algorithm = summary["reference_algorithm"]
+    if "reference_note" in summary:
+        warn(summary["reference_note"])
     summary.update(
         returns=returns,
         held_out_episodes=study.held_out_episodes,

@@ -58,7 +58,9 @@ def draw_figures(
     best = best_trial_fronts(runs, observations, finals)
     for env in summary["environments"]:
         per_algorithm = best.get(env, {})
-        fronts = {a: per_algorithm[a][1] for a in order_algorithms(per_algorithm)}
+        fronts = {
+            a: per_algorithm[a][1] for a in order_algorithms(per_algorithm, summary["algorithms"])
+        }
         stem = figures_dir / f"fronts_{safe_name(env)}"
         plot_fronts_overlay(
             fronts,
@@ -74,7 +76,7 @@ def draw_figures(
             per = curves.get(indicator, {}).get(env, {})
             panels[indicator] = {
                 a: (per[a]["x"], per[a]["median"], per[a]["q1"], per[a]["q3"])
-                for a in order_algorithms(per)
+                for a in order_algorithms(per, summary["algorithms"])
             }
         stem = figures_dir / f"evolution_{safe_name(env)}"
         plot_indicator_evolution(panels, stem, xlabel=x_axis, title=f"{env} (training returns)")

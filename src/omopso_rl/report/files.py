@@ -131,6 +131,7 @@ def write_files(
             n.objective_names[env],
             rendered.get(env),
             "held-out mean" if n.returns == "held-out" else "training mean",
+            summary["algorithms"],
         )
         for env in summary["environments"]
     }

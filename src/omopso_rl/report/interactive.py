@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import html
 import json
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
@@ -96,6 +97,7 @@ def front_figure(
     videos: dict | None = None,
     policies: dict[str, np.ndarray] | None = None,
     returns_label: str = "held-out mean",
+    order: Sequence[str] = (),
 ):
     """The plotly figure of one environment's final sets (the best trial of each algorithm).
 
@@ -105,7 +107,7 @@ def front_figure(
     [algorithm, trial, policy, returns, video file or "", hover hint, caption].
     """
     videos = videos or {}
-    algorithms = order_algorithms(fronts)
+    algorithms = order_algorithms(fronts, order)
     styles = algorithm_styles_web(algorithms)
     m = len(names)
     decimals = returns_decimals(reference)
@@ -262,9 +264,11 @@ def front_html(
     names: list[str],
     videos: dict | None = None,
     returns_label: str = "held-out mean",
+    order: Sequence[str] = (),
 ) -> str:
-    """The interactive front of one environment, with its video player where it has videos."""
-    figure = front_figure(title, fronts, reference, names, videos, policies, returns_label)
+    """The interactive front of one environment, with its video player where it has videos
+    (``order``: the algorithms' order, the study's own)."""
+    figure = front_figure(title, fronts, reference, names, videos, policies, returns_label, order)
     # the title above the plot, in the page: on a phone plotly's would run under its toolbar
     figure.update_layout(title=None, margin=dict(t=35))
     video_id, caption_id = f"video-{key}", f"caption-{key}"
