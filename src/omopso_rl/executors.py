@@ -277,6 +277,11 @@ def _ray():
     return ray
 
 
+def require_ray() -> None:
+    """A one-line UserError where Ray is not installed (before a folder is written)."""
+    _ray()
+
+
 def check_reachable(address: str, timeout: float = CONNECT_TIMEOUT) -> None:
     """Raise a one-line UserError unless something answers at the Ray address ``address``
     (``HOST:PORT`` or ``ray://HOST:PORT``) within ``timeout`` seconds.

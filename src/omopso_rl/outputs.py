@@ -153,6 +153,27 @@ def _probe(folder: Path) -> None:
     os.rmdir(probe)
 
 
+# The most characters that a command adds to an output's name for the files it writes beside
+# it: ``.<name>.partial-XXXXXXXX`` (tempfile's 8), ``.<name>.replaced``, ``.<name>.lock``.
+NAME_OVERHEAD = max(1 + len(PARTIAL_MARK) + 8, 1 + len(REPLACED_MARK), 1 + len(".lock"), 2 + 8)
+
+
+def check_name_length(path: Path, folder: Path, option: str = "--out") -> None:
+    """Raise a one-line UserError, before any work, if a file beside ``path`` named after it
+    (a temporary folder, a lock) would be longer than ``folder``'s file system allows."""
+    try:
+        limit = os.pathconf(folder, "PC_NAME_MAX")
+    except (OSError, ValueError):
+        limit = 255
+    longest = len(os.fsencode(path.name))
+    if longest + NAME_OVERHEAD > limit:
+        raise UserError(
+            f"{option} {path}: its name is {longest} bytes long; at most "
+            f"{limit - NAME_OVERHEAD} fit here ({limit}, less the {NAME_OVERHEAD} that "
+            "omopso-rl adds for its temporary files)"
+        )
+
+
 def check_output(path: str | Path, kind: OutputKind, force: bool = False, option="--out") -> Path:
     """``path`` as a Path if ``kind`` may be written there (see the module docstring)."""
     if str(path).strip() == "":
@@ -171,7 +192,9 @@ def check_output(path: str | Path, kind: OutputKind, force: bool = False, option
         if not ancestor.is_dir():
             raise UserError(f"cannot create {path}: {ancestor} is a file, not a folder")
         _probe(ancestor)
+        check_name_length(path, ancestor, option)
         return path
+    check_name_length(path, path.parent, option)
     if kind.folder and not path.is_dir():
         raise UserError(f"{path} exists and is not a folder; choose another {option}")
     if not kind.folder and path.is_dir():

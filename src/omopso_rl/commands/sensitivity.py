@@ -6,7 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from ..executors import check_reachable
+from ..executors import check_reachable, require_ray
 from ..jobs import FAILURES_FILE
 from ..outputs import SENSITIVITY_FOLDER, check_output
 from ..sensitivity import load, run_sensitivity
@@ -42,6 +42,8 @@ def run(args: argparse.Namespace) -> int:
 
     overrides = {"workers": args.workers, "executor": args.executor, "address": args.address}
     sensitivity = load(args.sensitivity_file, overrides)
+    if sensitivity.executor == "ray":  # before the folder is opened: nothing is written
+        require_ray()
     if sensitivity.address is not None:  # before the folder is opened: nothing is written
         check_reachable(sensitivity.address)
     out = Path(args.out)

@@ -6,7 +6,7 @@ import argparse
 from pathlib import Path
 
 from ..algorithms.registry import ALGORITHMS
-from ..executors import check_reachable
+from ..executors import check_reachable, require_ray
 from ..outputs import STUDY_FOLDER, check_output
 from ..settings import SETTINGS
 from ..study import (
@@ -101,6 +101,8 @@ def run(args: argparse.Namespace) -> int:
     }
     study = load_study(args.study_file, overrides)
     reuse = check_reuse(args.reuse, args.out)
+    if study.executor == "ray":  # before the folder is opened: nothing is written
+        require_ray()
     if study.address is not None:  # before the folder is opened: nothing is written
         check_reachable(study.address)
     out = Path(args.out)
