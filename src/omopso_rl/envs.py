@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import contextlib
+import difflib
 import importlib.util
 import io
 import warnings
@@ -14,6 +15,7 @@ import mujoco
 import numpy as np
 
 from .errors import UserError
+from .testproblems import TEST_PROBLEMS
 
 
 def _ignore_mujoco_warning(message: str) -> None:
@@ -80,11 +82,26 @@ def install_hint(extra: str) -> str:
     return f"pip install 'mo-gymnasium[{extra}]'"
 
 
+def suggest_env_ids(env_id: str, known: list[str] | None = None, n: int = 5) -> list[str]:
+    """The ids closest to a mistyped ``env_id``, the closest first: by spelling (ignoring
+    case), then those that share its name without the version (``mo-swimmer`` for any
+    ``mo-swimmer-vN``). ``known``: the ids to choose from (default: every registered one and
+    the test problems)."""
+    if known is None:
+        known = [*gym.registry, *TEST_PROBLEMS]
+    by_lower = {k.lower(): k for k in known}
+    typed = str(env_id).lower()
+    close = [by_lower[k] for k in difflib.get_close_matches(typed, list(by_lower), n, 0.6)]
+    stem = typed.split("-v")[0]
+    close += [k for k in known if stem and stem in k.lower() and k not in close]
+    return close[:n]
+
+
 def check_env_id(env_id: str) -> None:
     """Raise a one-line UserError unless ``env_id`` is a registered MO-Gymnasium id whose
     optional packages are installed."""
     if env_id not in gym.registry:
-        close = [k for k in gym.registry if env_id.split("-v")[0] in k][:5]
+        close = suggest_env_ids(env_id)
         hint = f" (did you mean: {', '.join(close)}?)" if close else ""
         raise UserError(f"unknown environment id {env_id!r}{hint}")
     missing, extra = missing_packages(env_id)

@@ -10,7 +10,9 @@ action head turns it into an action:
 - discrete actions: ``Categorical(softmax(f_theta(s)))``, sampled by inverse CDF with a
   uniform number from a seeded stream (see :mod:`omopso_rl.seeding`);
 - continuous actions: ``low + (high - low) * sigmoid(f_theta(s))``, deterministic (the
-  ``sigmoid`` head, the paper's); or ``clip(f_theta(s), low, high)`` (the ``clip`` head: a
+  ``sigmoid`` head, the paper's; a component without an upper bound, such as
+  water-reservoir-v0's release, acts ``low + softplus(f_theta(s))``, one without a lower bound
+  ``high - softplus(-f_theta(s))``, one without either ``f_theta(s)``); or ``clip(f_theta(s), low, high)`` (the ``clip`` head: a
   linear output clipped to the action bounds, as PPO-trained policies act).
 
 A policy may also normalise its observations (``obs_normalisation``, for policies trained
@@ -215,6 +217,30 @@ class PolicySpec:
         return z
 
     @cached_property
+    def _unbounded(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """Which action components have no lower and which no upper bound (None: all have
+        both, the paper's case)."""
+        low, high = np.asarray(self.action_low), np.asarray(self.action_high)
+        no_low, no_high = ~np.isfinite(low), ~np.isfinite(high)
+        return (no_low, no_high) if no_low.any() or no_high.any() else None
+
+    def _half_bounded(self, logits: np.ndarray) -> np.ndarray:
+        """The sigmoid head where some bound is infinite (a sigmoid scaled to an infinite span
+        would give only infinite actions): a component with both bounds keeps the scaled
+        sigmoid, one bounded only below acts ``low + softplus(z)``, one bounded only above
+        ``high - softplus(-z)``, one without bounds ``z``."""
+        assert self._unbounded is not None
+        no_low, no_high = self._unbounded
+        low, high = np.asarray(self.action_low), np.asarray(self.action_high)
+        finite_low, finite_high = np.where(no_low, 0.0, low), np.where(no_high, 0.0, high)
+        bounded = finite_low + (finite_high - finite_low) * sigmoid(logits)
+        above = finite_low + softplus(logits)
+        below = finite_high - softplus(-logits)
+        return np.where(
+            no_low & no_high, logits, np.where(no_high, above, np.where(no_low, below, bounded))
+        )
+
+    @cached_property
     def _limits(self) -> tuple[np.ndarray, np.ndarray]:
         """``low`` and ``high`` as arrays (continuous actions)."""
         return np.asarray(self.action_low), np.asarray(self.action_high)
@@ -256,11 +282,19 @@ class PolicySpec:
             if self.head == "clip":
                 return np.clip(logits, *self._limits)
             low, span = self._bounds
-            return low + span * sigmoid(logits)
+            if self._unbounded is None:
+                return low + span * sigmoid(logits)
+            return self._half_bounded(logits)
         probabilities = softmax(logits)
         cdf = np.cumsum(probabilities, axis=-1)
         u = np.asarray(uniforms)[..., None] * cdf[..., -1:]
         return np.minimum((cdf <= u).sum(axis=-1), self.action_dim - 1)
+
+
+def softplus(z: np.ndarray) -> np.ndarray:
+    """``log(1 + exp(z))`` without overflow: positive, and ``z`` itself for large ``z``."""
+    z = np.asarray(z, dtype=np.float64)
+    return np.maximum(z, 0.0) + np.log1p(np.exp(-np.abs(z)))
 
 
 def softmax(z: np.ndarray) -> np.ndarray:

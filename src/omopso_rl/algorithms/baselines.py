@@ -17,8 +17,10 @@ factory names as keyword parameters; their annotations are the checked schema
 
 from __future__ import annotations
 
+import os
 from functools import lru_cache
 from math import comb
+from pathlib import Path
 from typing import Annotated
 
 import numpy as np
@@ -193,6 +195,51 @@ class GuardedAGEMOEA2Survival(AGEMOEA2Survival):
             return manifold_distances(front, p)
 
 
+# pymoo compiles AGE-MOEA-II's numba functions without caching, so every process compiled
+# them again (25-50 s each, once per worker of a study). They are compiled with caching
+# instead, in the user's cache folder (NUMBA_CACHE_DIR, where set, is numba's own choice):
+# the same functions with the same flags, so the same machine code and results.
+JIT_FUNCTIONS = (
+    ("pymoo.algorithms.moo.age", "point_2_line_distance"),
+    ("pymoo.algorithms.moo.age", "find_corner_solutions"),
+    ("pymoo.algorithms.moo.age2", "project_on_manifold"),
+)
+
+
+def numba_cache_dir() -> Path:
+    """Where AGE-MOEA-II's compiled functions are kept (NUMBA_CACHE_DIR, else the user's
+    cache folder)."""
+    given = os.environ.get("NUMBA_CACHE_DIR")
+    if given:
+        return Path(given)
+    base = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
+    return Path(base) / "omopso-rl" / "numba"
+
+
+@lru_cache(maxsize=1)
+def cache_agemoea2_compilation() -> bool:
+    """Enable numba's on-disk cache for the compiled functions of AGE-MOEA-II (once per
+    process); False where numba cannot cache them here (then they are compiled as before)."""
+    import importlib
+
+    from numba.core import config
+
+    previous = getattr(config, "CACHE_DIR", "")
+    try:
+        # numba's cache goes to config.CACHE_DIR when it is set as the cache is made
+        setattr(config, "CACHE_DIR", str(numba_cache_dir()))  # noqa: B010
+        functions = [getattr(importlib.import_module(m), n) for m, n in JIT_FUNCTIONS]
+        functions.append(AGEMOEA2Survival.pairwise_distances)
+        for function in functions:
+            if not function.overloads:  # not compiled yet in this process
+                function.enable_caching()
+        return True
+    except (OSError, RuntimeError, AttributeError):  # no cache folder can be made here
+        return False
+    finally:
+        setattr(config, "CACHE_DIR", previous)  # noqa: B010
+
+
 def make_agemoea2(
     pop_size: int, n_obj: int, *, eliminate_duplicates: bool | None = None
 ) -> Algorithm:
@@ -200,6 +247,7 @@ def make_agemoea2(
 
     Its survival is :class:`GuardedAGEMOEA2Survival`, pymoo's with a guard for a zero norm.
     """
+    cache_agemoea2_compilation()
     algorithm = AGEMOEA2(pop_size=pop_size, **_given(eliminate_duplicates=eliminate_duplicates))
     algorithm.survival = GuardedAGEMOEA2Survival()
     return algorithm

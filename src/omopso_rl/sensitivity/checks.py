@@ -128,8 +128,18 @@ def check_ends(sensitivity: Sensitivity, source: str, n_obj: dict[str, int]) -> 
     budget = _smallest_budget(sensitivity)
     for algorithm in sensitivity.algorithms:
         for parameter in sensitivity.parameters:
+            alone = replace(sensitivity, parameters=(parameter,))
+            populations = {
+                alone.options_at(algorithm, [x])[0] for x in (parameter.low, parameter.high)
+            }
+            if budget is not None and len(populations) == 1 and min(populations) > budget:
+                # the population does not change along this range: the budget is too small
+                raise UserError(
+                    f"{source}: the smallest budget, {budget} evaluations, is below "
+                    f"{algorithm}'s population of {min(populations)}; raise the budget or "
+                    "lower pop_size"
+                )
             for end, x in (("low", parameter.low), ("high", parameter.high)):
-                alone = replace(sensitivity, parameters=(parameter,))
                 pop_size, options = alone.options_at(algorithm, [x])
                 where = (
                     f"{source}: parameters.{parameter.name} = "
