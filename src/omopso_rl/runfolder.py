@@ -13,6 +13,7 @@ import os
 import shutil
 import tempfile
 import zipfile
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -323,8 +324,11 @@ def _check_header(name: str, header: list[str], expected: list[str]) -> None:
 
 
 def _is_npz(path: Path) -> bool:
-    """Whether ``path`` is a zip archive, as numpy's ``.npz`` files are (never unpickled)."""
-    return zipfile.is_zipfile(path)
+    """Whether ``path`` is a zip archive, as numpy's ``.npz`` files are: anything else
+    ``np.load`` would take for a pickle (it is never unpickled)."""
+    with open(path, "rb") as handle:
+        start = handle.read(4)
+    return start == b"PK\x03\x04" and zipfile.is_zipfile(path)
 
 
 def _check_integers(values: np.ndarray) -> None:
@@ -365,6 +369,8 @@ def load_run(path: str | Path) -> RunRecord:
             raise ValueError(f"holds a JSON {type(config).__name__}, not an object")
         reading = "front.csv"
         names, front = _read_csv(path / "front.csv")
+        if isinstance(config.get("objective_names"), list):
+            _check_header("front.csv", names, [str(n) for n in config["objective_names"]])
         reading = "policies.npz"
         if not _is_npz(path / "policies.npz"):
             raise ValueError("is not an .npz archive (numpy's savez format)")
@@ -487,23 +493,41 @@ def is_partial(path: Path) -> bool:
     return path.name.startswith(".") and PARTIAL_MARK in path.name
 
 
+def _walk(root: str | Path) -> Iterator[tuple[Path, list[str]]]:
+    """Every folder under ``root`` and the names of its other entries, symbolic links to
+    folders followed (a link back to a folder above it is not: it would never end), the
+    temporary folders of runs being written left out."""
+    real: dict[Path, str] = {}
+    for directory, subdirectories, files in os.walk(root, followlinks=True):
+        folder = Path(directory)
+        real[folder] = os.path.realpath(folder)
+        above = {real[p] for p in folder.parents if p in real}
+        if real[folder] in above or is_partial(folder):
+            subdirectories[:] = []
+            continue
+        subdirectories[:] = sorted(d for d in subdirectories if not is_partial(folder / d))
+        yield folder, files
+
+
+def broken_links(root: str | Path) -> list[Path]:
+    """The symbolic links under ``root`` whose target does not exist (a run that a link was
+    meant to bring in, and does not), sorted."""
+    return sorted(
+        folder / name
+        for folder, files in _walk(root)
+        for name in files
+        if (folder / name).is_symlink() and not (folder / name).exists()
+    )
+
+
 def find_runs(root: str | Path) -> list[Path]:
     """Every complete run folder under ``root`` (those holding a config.json), sorted.
 
     Symbolic links to folders are followed, as a study follows them when it counts its runs
-    (a folder reached twice, or a link back to a folder above it, is read once).
+    (but never back to a folder above: :func:`_walk`).
     """
-    root = Path(root)
-    found = []
-    seen: set[str] = set()
-    for directory, subdirectories, files in os.walk(root, followlinks=True):
-        folder = Path(directory)
-        real = os.path.realpath(folder)
-        if real in seen or is_partial(folder):
-            subdirectories[:] = []
-            continue
-        seen.add(real)
-        subdirectories[:] = sorted(d for d in subdirectories if not is_partial(folder / d))
-        if "config.json" in files and (folder / "config.json").is_file():
-            found.append(folder)
-    return sorted(found)
+    return sorted(
+        folder
+        for folder, files in _walk(root)
+        if "config.json" in files and (folder / "config.json").is_file()
+    )

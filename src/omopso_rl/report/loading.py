@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import re
 import shlex
 import sys
@@ -13,7 +14,7 @@ import numpy as np
 
 from ..errors import UserError
 from ..jobs import UnknownFormat, stored_identity
-from ..runfolder import find_runs, load_run, settings_conflict
+from ..runfolder import broken_links, find_runs, load_run, settings_conflict
 from ..testproblems import is_test_problem, maximised
 
 Warn = Callable[[str], None]
@@ -131,6 +132,8 @@ def load_results(
         warn(f"skipping {path}: {reason}")
         skipped.append((str(path), reason))
 
+    for link in broken_links(results_dir):
+        skip(link, f"a symbolic link to {os.readlink(link)}, which does not exist")
     records = []
     for path in paths:
         try:
@@ -156,7 +159,11 @@ def load_results(
         runs.append(run)
     if not runs:
         raise UserError(f"no readable run folders under {results_dir} ({len(skipped)} skipped)")
-    runs.sort(key=lambda r: (r.env, r.algorithm, trial_key(r.trial)))
+    # a study's algorithms in its own order (its study.json's), others by name
+    order = {a: i for i, a in enumerate(study_order(results_dir) or ())}
+    runs.sort(
+        key=lambda r: (r.env, order.get(r.algorithm, len(order)), r.algorithm, trial_key(r.trial))
+    )
     return runs, skipped
 
 
