@@ -11,12 +11,12 @@ from __future__ import annotations
 import numpy as np
 
 from omopso_rl.algorithms.adapter import RunContext, SearchResult
-from omopso_rl.archive import non_dominated
-from omopso_rl.envs import describe, objective_names
-from omopso_rl.errors import UserError
+from omopso_rl.core.dominance import non_dominated_mask
+from omopso_rl.core.envs import describe, objective_names
+from omopso_rl.core.errors import UserError
+from omopso_rl.core.seeding import call_seed, derive_seed
 from omopso_rl.evaluation import evaluate
-from omopso_rl.runfolder import HISTORY_COLUMNS
-from omopso_rl.seeding import call_seed, derive_seed
+from omopso_rl.run.folder import HISTORY_COLUMNS
 
 
 def check(spec) -> None:
@@ -45,7 +45,7 @@ def train(spec, context: RunContext) -> SearchResult:
         result = evaluate(context.evaluation, drawn, call_seed(context.evaluation_seed, generation))
         episodes, steps = episodes + result.episodes, steps + result.steps
         X, F = np.vstack([X, drawn]), np.vstack([F, result.mean_returns])
-        keep = non_dominated(-F)
+        keep = non_dominated_mask(-F)
         X, F = X[keep], F[keep]
         fronts[generation] = F
         row = {

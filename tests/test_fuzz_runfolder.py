@@ -15,10 +15,10 @@ import pytest
 from cli_checks import cli, one_line
 from serial_executor import SerialExecutor
 
-from omopso_rl.errors import UserError
-from omopso_rl.runfolder import find_runs, load_run, write_run
-from omopso_rl.runner import RunSpec
-from omopso_rl.runner import run as run_spec
+from omopso_rl.core.errors import UserError
+from omopso_rl.run.folder import find_runs, load_run, write_run
+from omopso_rl.run.runner import RunSpec, draw_front
+from omopso_rl.run.runner import run as run_spec
 
 
 @pytest.fixture(scope="module")
@@ -34,7 +34,7 @@ def run_folder(tmp_path_factory):
         held_out_episodes=2,
         workers=1,
     )
-    return write_run(root / "run", run_spec(spec))
+    return write_run(root / "run", run_spec(spec), figure=draw_front)
 
 
 def _truncated(data: bytes, name: str) -> bytes:

@@ -15,10 +15,10 @@ import pytest
 from cli_checks import cli, one_line
 from serial_executor import SerialExecutor
 
-from omopso_rl.errors import UserError
-from omopso_rl.runfolder import RunRecord, load_run, write_run
-from omopso_rl.runner import RunSpec
-from omopso_rl.runner import run as run_spec
+from omopso_rl.core.errors import UserError
+from omopso_rl.run.folder import RunRecord, load_run, write_run
+from omopso_rl.run.runner import RunSpec
+from omopso_rl.run.runner import run as run_spec
 
 TINY = ["--pop-size", "4", "--generations", "2", "--quiet"]
 
@@ -412,7 +412,7 @@ def test_a_study_file_without_format_is_the_first_format(small_study, tmp_path, 
 
 
 def test_a_sensitivity_folder_of_an_unknown_format_is_refused(tmp_path, capsys):
-    from omopso_rl.jobs import stored_identity
+    from omopso_rl.jobs.service import stored_identity
 
     folder = tmp_path / "sens"
     folder.mkdir()
@@ -426,7 +426,7 @@ def test_a_sensitivity_folder_of_an_unknown_format_is_refused(tmp_path, capsys):
 
 
 def test_held_out_on_a_run_folder_in_use_is_refused(folders, tmp_path, capsys):
-    from omopso_rl.locks import DirectoryLock
+    from omopso_rl.jobs.locks import DirectoryLock
 
     folder = _copy(folders / "env", tmp_path / "run")
     before = (folder / "held_out.csv").read_bytes()
@@ -445,7 +445,7 @@ def test_held_out_on_a_run_folder_in_use_is_refused(folders, tmp_path, capsys):
 def test_held_out_inside_a_study_another_process_holds_is_refused(
     small_study, tmp_path, capsys, inside
 ):
-    from omopso_rl.locks import FolderLock
+    from omopso_rl.jobs.locks import FolderLock
 
     study, _ = small_study
     copy = _copy(study, tmp_path / "copy")
@@ -457,8 +457,8 @@ def test_held_out_inside_a_study_another_process_holds_is_refused(
 
 def test_held_out_rechecks_force_before_writing(folders, tmp_path, monkeypatch):
     """Returns that another writer put in place while these were evaluated are never replaced."""
-    from omopso_rl import heldout
-    from omopso_rl.runfolder import update_held_out
+    from omopso_rl.run import held_out as heldout
+    from omopso_rl.run.folder import update_held_out
 
     folder = _copy(folders / "env", tmp_path / "run")
     real = heldout.evaluate_held_out
@@ -557,7 +557,7 @@ def test_report_without_the_default_reference_names_the_one_it_picks(small_study
 
 
 def test_summaries_keep_a_given_order():
-    from omopso_rl.statistics import Observation, summarise
+    from omopso_rl.analysis.summary import Observation, summarise
 
     observations = [
         Observation("e", algorithm, str(trial), "hv", float(trial + len(algorithm)))
@@ -593,8 +593,8 @@ def _name_limit(folder: Path) -> int:
 def test_a_name_too_long_is_refused_before_any_work(
     small_study, folders, tmp_path, capsys, monkeypatch, argv
 ):
-    from omopso_rl import runner
-    from omopso_rl.outputs import NAME_OVERHEAD
+    from omopso_rl.run import runner
+    from omopso_rl.run.outputs import NAME_OVERHEAD
 
     def no_work(*args, **kwargs):
         raise AssertionError("the search ran")
@@ -617,7 +617,7 @@ def test_a_name_too_long_is_refused_before_any_work(
 
 
 def test_the_longest_name_that_fits_is_written(tmp_path, capsys):
-    from omopso_rl.outputs import NAME_OVERHEAD
+    from omopso_rl.run.outputs import NAME_OVERHEAD
 
     out = tmp_path / ("n" * (_name_limit(tmp_path) - NAME_OVERHEAD))
     code, _, err = cli(capsys, "run", "--env", "zdt1", *TINY, "--out", out)
@@ -767,7 +767,7 @@ def test_a_typo_on_the_command_line_is_not_blamed_on_the_study_file(
 
 
 def test_a_resume_names_only_what_stops_it(tmp_path):
-    from omopso_rl.jobs import amend_identity, open_folder
+    from omopso_rl.jobs.service import amend_identity, open_folder
 
     out = tmp_path / "study"
     identity = {"name": "s", "trials": 2, "held_out_episodes": 10}
@@ -844,7 +844,7 @@ def test_agemoea2_is_compiled_once_per_machine(tmp_path):
         """
         import json
         from pymoo.algorithms.moo import age, age2
-        from omopso_rl.runner import RunSpec, run
+        from omopso_rl.run.runner import RunSpec, run
         run(RunSpec("zdt1", "agemoea2", pop_size=6, generations=2))
         functions = [age.find_corner_solutions, age2.AGEMOEA2Survival.pairwise_distances]
         print(json.dumps([sum(f.stats.cache_hits.values()) for f in functions]))
@@ -862,7 +862,7 @@ def test_agemoea2_is_compiled_once_per_machine(tmp_path):
 
 
 def test_unbounded_action_components_get_a_head_that_acts():
-    from omopso_rl.policies import PolicySpec, sigmoid
+    from omopso_rl.core.policies import PolicySpec, sigmoid
 
     inf = np.inf
     spec = PolicySpec(

@@ -6,15 +6,15 @@ import argparse
 import sys
 
 from ..algorithms.registry import ALGORITHMS
+from ..core.machine import cap_workers
+from ..core.policies import ACTIVATIONS
+from ..core.run_settings import SETTINGS
 from ..evaluation import ENGINES
-from ..outputs import RUN_FOLDER, check_output
-from ..policies import ACTIVATIONS
-from ..progress import RunProgress
-from ..resources import cap_workers
-from ..runfolder import write_run
-from ..runner import RunSpec
-from ..runner import run as run_spec
-from ..settings import SETTINGS
+from ..jobs.progress import RunProgress
+from ..run.folder import write_run
+from ..run.outputs import RUN_FOLDER, check_output
+from ..run.runner import RunSpec, draw_front
+from ..run.runner import run as run_spec
 from .common import add_setting_option, add_workers_option, key_value
 
 
@@ -84,7 +84,7 @@ def run(args: argparse.Namespace) -> int:
     finally:
         if progress is not None:
             progress.close()
-    write_run(out, record, force=args.force)
+    write_run(out, record, force=args.force, figure=draw_front)
     for warning in record.config.get("warnings", []):
         print(f"omopso-rl: warning: {warning}", file=sys.stderr)
     last = {k: int(v[-1]) for k, v in record.history.items() if k != "wall_time_s"}

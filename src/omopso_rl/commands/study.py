@@ -6,11 +6,11 @@ import argparse
 from pathlib import Path
 
 from ..algorithms.registry import ALGORITHMS
-from ..executors import check_reachable, require_ray
-from ..outputs import STUDY_FOLDER, check_output
-from ..settings import SETTINGS
+from ..core.run_settings import SETTINGS
+from ..jobs.budgets import BUDGETS_FILE
+from ..jobs.executors import check_reachable, require_ray
+from ..run.outputs import STUDY_FOLDER, check_output
 from ..study import (
-    BUDGETS_FILE,
     FAILURES_FILE,
     budget_table,
     check_reuse,

@@ -12,10 +12,10 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import UserError
-from ..jobs import UnknownFormat, stored_identity
-from ..runfolder import broken_links, find_runs, load_run, settings_conflict
-from ..testproblems import is_test_problem, maximised
+from ..core.errors import UserError
+from ..core.testproblems import is_test_problem, maximised
+from ..jobs.service import UnknownFormat, stored_identity
+from ..run.folder import broken_links, find_runs, load_run, settings_conflict
 
 Warn = Callable[[str], None]
 
