@@ -199,7 +199,7 @@ def search(spec: RunSpec, entry: Entry, context: RunContext) -> SearchResult:
             if not algorithm.has_next():
                 break
             algorithm.next()
-        F, X = _front_of_result(entry, algorithm.opt, generation, problem)
+        F, X = _front_of_result(entry, algorithm.opt, generation, problem.n_obj)
         counts = problem.counts()
         row = {
             "generation": generation,
@@ -243,7 +243,7 @@ def _failing(entry: Entry, own: bool, stage: str) -> Iterator[None]:
 
 
 def _front_of_result(
-    entry: Entry, opt, generation: int, problem: Problem
+    entry: Entry, opt, generation: int, n_obj: int
 ) -> tuple[np.ndarray, np.ndarray]:
     """The front of ``algorithm.opt`` after ``generation``; a one-line UserError where it holds
     no solution, or solutions of the wrong shape (a researcher's algorithm)."""
@@ -254,10 +254,10 @@ def _front_of_result(
         X = np.asarray(X, dtype=np.float64)
     except (TypeError, ValueError):
         F = X = np.empty(0)
-    if F.ndim != 2 or X.ndim != 2 or not len(F) or F.shape[1] != problem.n_obj:
+    if F.ndim != 2 or X.ndim != 2 or not len(F) or F.shape[1] != n_obj:
         raise UserError(
             f"algorithm {entry.name!r} gave an empty result in generation {generation} (its "
-            f"opt holds no solution with {problem.n_obj} objectives): nothing to write"
+            f"opt holds no solution with {n_obj} objectives): nothing to write"
         )
     return front_of(F, X)
 
