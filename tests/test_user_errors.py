@@ -714,6 +714,9 @@ def test_a_front_with_other_objectives_than_its_environment_is_one_line(
     code, _, err = cli(capsys, "evaluate", folder, "--episodes", "1", "--workers", "1")
     assert code == 2
     one_line(err, str(folder), f"{m} objectives", "stub-continuous-v0 has 2")
+    code, _, err = cli(capsys, "render", folder, "--out", tmp_path / "videos", "--quiet")
+    assert code == 2
+    one_line(err, str(folder), f"{m} objectives", "stub-continuous-v0 has 2")
     before = (folder / "held_out.csv").read_bytes()
     code, out, err = cli(capsys, "held-out", folder, "--episodes", "3", "--force", "--quiet")
     assert code == 1 and "Traceback" not in err

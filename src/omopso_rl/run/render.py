@@ -31,6 +31,7 @@ from ..core.policies import PolicySpec
 from ..core.seeding import action_generator, episode_reset_seed
 from ..evaluation.gym_engine import run_episode
 from .folder import load_run, require_policies
+from .held_out import check_objectives
 
 FORMATS = ("mp4", "gif")
 CAMERAS = ("env", "track")
@@ -327,6 +328,7 @@ def render_run(
     rendering = rendering or Rendering()
     record = load_run(run_dir)
     spec = require_policies(record, "render")
+    check_objectives(record)
     if isinstance(policies, str):
         indices = select_policies(record.front, policies)
     else:
