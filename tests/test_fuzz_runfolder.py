@@ -278,3 +278,16 @@ def test_a_linked_run_folder_is_read_by_evaluate_and_held_out(run_folder, tmp_pa
     assert load_run(copy).config["held_out"]["episodes"] == 3
     assert np.all(np.isfinite(load_run(copy).held_out))
     assert os.path.islink(link)
+
+
+@pytest.mark.parametrize("identity", [1.5, [], "x", None, {"algorithms": "nsga2"}])
+def test_a_study_identity_of_another_type_leaves_the_order_alone(study, tmp_path, identity):
+    from omopso_rl.report.loading import load_results, study_order
+
+    root = shutil.copytree(study[0], tmp_path / "study")
+    stored = json.loads((root / "study.json").read_text())
+    stored["identity"] = identity
+    (root / "study.json").write_text(json.dumps(stored))
+    assert study_order(root) is None
+    runs, _ = load_results(root, warn=lambda message: None)
+    assert len(runs) == 4

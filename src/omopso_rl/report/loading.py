@@ -293,7 +293,7 @@ def study_order(results_dir: Path) -> list[str] | None:
         raise
     except UserError:
         return None
-    algorithms = (identity or {}).get("algorithms")
+    algorithms = identity.get("algorithms") if isinstance(identity, dict) else None
     if isinstance(algorithms, list) and all(isinstance(a, str) for a in algorithms):
         return list(algorithms)
     return None
