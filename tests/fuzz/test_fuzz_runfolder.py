@@ -173,12 +173,11 @@ def study(tmp_path_factory):
 TRIAL = Path("runs") / "zdt1" / "spea2" / "trial_01"
 
 
-@pytest.mark.parametrize("name, damage", list(cases()))
+# a test problem's run (the study's) has no held_out.csv
+@pytest.mark.parametrize("name, damage", [c for c in cases() if c[0] != "held_out.csv"])
 def test_the_report_names_the_damaged_file_of_the_run_it_skips(study, tmp_path, name, damage):
     from omopso_rl.report.loading import load_results
 
-    if name == "held_out.csv":  # a test problem's run has none: config.json claims one
-        pytest.skip("runs on test problems have no held-out returns")
     root = shutil.copytree(study[0], tmp_path / "study")
     path = root / TRIAL / name
     path.write_bytes(DAMAGES[damage](path.read_bytes(), name))
