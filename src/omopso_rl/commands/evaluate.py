@@ -16,6 +16,7 @@ from ..core.memory import check_memory
 from ..core.policies import PolicySpec
 from ..evaluation import evaluate
 from ..run.folder import load_run, require_policies
+from ..run.held_out import check_objectives
 from ..run.outputs import EVALUATION_CSV, check_output, write_text_atomic
 from ..run.runner import RunSpec
 from .common import add_engine_options, folder_path, non_negative_int, positive_int
@@ -71,6 +72,7 @@ def run(args: argparse.Namespace) -> int:
     record = load_run(args.run_dir)
     policy = require_policies(record, "evaluate")
     check_env_id(record.env_id)
+    check_objectives(record)
     observation_space, action_space, _ = describe(record.env_id)
     expected = PolicySpec.from_spaces(
         observation_space, action_space, policy.hidden, policy.activation

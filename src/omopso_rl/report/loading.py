@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import re
 import shlex
 import sys
@@ -13,8 +14,8 @@ import numpy as np
 
 from ..core.errors import UserError
 from ..core.testproblems import is_test_problem, maximised
-from ..jobs.service import stored_identity
-from ..run.folder import find_runs, load_run, settings_conflict
+from ..jobs.service import UnknownFormat, stored_identity
+from ..run.folder import broken_links, find_runs, load_run, settings_conflict
 
 Warn = Callable[[str], None]
 
@@ -131,6 +132,8 @@ def load_results(
         warn(f"skipping {path}: {reason}")
         skipped.append((str(path), reason))
 
+    for link in broken_links(results_dir):
+        skip(link, f"a symbolic link to {os.readlink(link)}, which does not exist")
     records = []
     for path in paths:
         try:
@@ -156,7 +159,11 @@ def load_results(
         runs.append(run)
     if not runs:
         raise UserError(f"no readable run folders under {results_dir} ({len(skipped)} skipped)")
-    runs.sort(key=lambda r: (r.env, r.algorithm, trial_key(r.trial)))
+    # a study's algorithms in its own order (its study.json's), others by name
+    order = {a: i for i, a in enumerate(study_order(results_dir) or ())}
+    runs.sort(
+        key=lambda r: (r.env, order.get(r.algorithm, len(order)), r.algorithm, trial_key(r.trial))
+    )
     return runs, skipped
 
 
@@ -168,6 +175,8 @@ def check_one_study(results_dir: Path, records: list) -> None:
     for marker in sorted(results_dir.rglob("study.json")):
         try:
             identity = stored_identity(marker.parent, marker.name)
+        except UnknownFormat:
+            raise  # a study's file, of a format that this version cannot vouch for
         except UserError:
             continue  # not a study's identity file
         if identity is None:
@@ -254,6 +263,7 @@ class StudyRuns:
     paired: bool  # a paired study (:func:`is_paired`)
     test: str  # the test of Table 1's arrows (:func:`choose_test`)
     held_out_episodes: int | None  # with held-out returns (:func:`require_held_out`)
+    order: list[str] | None = None  # the study's own algorithm order (its study.json)
 
 
 def load_study(
@@ -270,4 +280,20 @@ def load_study(
     runs, skipped = load_results(results_dir, warn, trials)
     paired, test = choose_test(runs, test)
     held_out_episodes = require_held_out(runs, results_dir) if returns == "held-out" else None
-    return StudyRuns(results_dir, runs, skipped, paired, test, held_out_episodes)
+    order = study_order(Path(results_dir))
+    return StudyRuns(results_dir, runs, skipped, paired, test, held_out_episodes, order)
+
+
+def study_order(results_dir: Path) -> list[str] | None:
+    """The algorithms of the study at ``results_dir`` in its own order (its study.json's),
+    or None where there is no readable one."""
+    try:
+        identity = stored_identity(results_dir, "study.json")
+    except UnknownFormat:
+        raise
+    except UserError:
+        return None
+    algorithms = identity.get("algorithms") if isinstance(identity, dict) else None
+    if isinstance(algorithms, list) and all(isinstance(a, str) for a in algorithms):
+        return list(algorithms)
+    return None

@@ -7,11 +7,13 @@ destination and renamed into place once every file is written.
 from __future__ import annotations
 
 import csv
+import io
 import json
 import os
 import shutil
 import tempfile
-from collections.abc import Callable
+import zipfile
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -278,10 +280,22 @@ def spec_options(spec: PolicySpec) -> dict:
     return {key: value for key, value in spec.to_dict().items() if key in OPTIONAL_FIELDS}
 
 
+def _read_text(path: Path) -> str:
+    """The text of one of the folder's files: UTF-8 without a byte-order mark."""
+    data = path.read_bytes()
+    if data.startswith(b"\xef\xbb\xbf"):
+        raise ValueError(f"{path.name} starts with a byte-order mark; save it as UTF-8 without one")
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as error:
+        raise ValueError(
+            f"{path.name} is not UTF-8 text (byte {error.start} is {data[error.start]:#04x})"
+        ) from None
+
+
 def _read_csv(path: Path) -> tuple[list[str], np.ndarray]:
     """Header and body of one of the folder's CSV files; every value a finite real number."""
-    with open(path, newline="") as handle:
-        rows = list(csv.reader(handle))
+    rows = list(csv.reader(io.StringIO(_read_text(path), newline="")))
     if not rows:
         raise ValueError(f"{path.name} is empty")
     header, body = rows[0], rows[1:]
@@ -291,7 +305,10 @@ def _read_csv(path: Path) -> tuple[list[str], np.ndarray]:
                 f"{path.name} line {line} has {len(row)} values where the header names "
                 f"{len(header)}"
             )
-    data = np.array([[float(v) for v in row] for row in body], dtype=np.float64)
+    try:
+        data = np.array([[float(v) for v in row] for row in body], dtype=np.float64)
+    except ValueError as error:
+        raise ValueError(f"{path.name}: {error}") from None
     data = data.reshape(len(body), len(header))
     bad = np.argwhere(~np.isfinite(data))
     if len(bad):
@@ -301,6 +318,22 @@ def _read_csv(path: Path) -> tuple[list[str], np.ndarray]:
             f"({header[column]}): every value must be a finite number"
         )
     return header, data
+
+
+def _check_header(name: str, header: list[str], expected: list[str]) -> None:
+    """Refuse a CSV header other than ``expected``, naming the file and both headers."""
+    if list(header) != list(expected):
+        raise ValueError(
+            f"{name} has the columns {','.join(header)!r}, expected {','.join(expected)!r}"
+        )
+
+
+def _is_npz(path: Path) -> bool:
+    """Whether ``path`` is a zip archive, as numpy's ``.npz`` files are: anything else
+    ``np.load`` would take for a pickle (it is never unpickled)."""
+    with open(path, "rb") as handle:
+        start = handle.read(4)
+    return start == b"PK\x03\x04" and zipfile.is_zipfile(path)
 
 
 def _check_integers(values: np.ndarray) -> None:
@@ -334,9 +367,18 @@ def load_run(path: str | Path) -> RunRecord:
     missing = [name for name in RUN_FILES if not (path / name).is_file()]
     if missing:
         raise UserError(f"{path} is not a complete run folder (missing {', '.join(missing)})")
+    reading = "config.json"  # the file being read, named by every message about it
     try:
-        config = json.loads((path / "config.json").read_text(), parse_constant=_strict_constant)
+        config = json.loads(_read_text(path / "config.json"), parse_constant=_strict_constant)
+        if not isinstance(config, dict):
+            raise ValueError(f"holds a JSON {type(config).__name__}, not an object")
+        reading = "front.csv"
         names, front = _read_csv(path / "front.csv")
+        if isinstance(config.get("objective_names"), list):
+            _check_header("front.csv", names, [str(n) for n in config["objective_names"]])
+        reading = "policies.npz"
+        if not _is_npz(path / "policies.npz"):
+            raise ValueError("is not an .npz archive (numpy's savez format)")
         with np.load(path / "policies.npz", allow_pickle=False) as npz:
             weights = npz["weights"]
             _check_weights(weights)
@@ -347,29 +389,36 @@ def load_run(path: str | Path) -> RunRecord:
                     {k: npz[k].tolist() for k in npz.files if k != "weights"}
                 )
             policies_env = str(npz["env_id"]) if "env_id" in npz.files else None
+        reading = "history.csv"
         header, table = _read_csv(path / "history.csv")
+        _check_header("history.csv", header, list(HISTORY_COLUMNS))
         _check_integers(table[:, [i for i, n in enumerate(header) if n != "wall_time_s"]])
         history = {
             name: table[:, i] if name == "wall_time_s" else table[:, i].astype(np.int64)
             for i, name in enumerate(header)
         }
+        reading = "history_fronts.csv"
         fronts_header, fronts_table = _read_csv(path / "history_fronts.csv")
+        _check_header("history_fronts.csv", fronts_header, ["generation", *names])
         _check_integers(fronts_table[:, :1])
         generations = fronts_table[:, 0].astype(int)
         history_fronts = {
             int(g): fronts_table[generations == g, 1:] for g in np.unique(generations)
         }
-        if list(header) != list(HISTORY_COLUMNS) or fronts_header[1:] != names:
-            raise ValueError("unexpected columns")
+        reading = ""  # the checks across files name the files they compare
         n_var = config.get("n_var") if policy is None else policy.n_weights
         if len(weights) != len(front) or weights.shape[1] != n_var:
             raise ValueError("policies.npz does not match front.csv")
         read_config(config, names, policy, policies_env)
+        reading = HELD_OUT_FILE
         held_out = _read_held_out(path, config, names, front)
     except UserError:
         raise
     except Exception as error:  # any parse failure means a corrupt folder
-        raise UserError(f"{path} is a corrupt run folder: {error}") from None
+        message = str(error) or type(error).__name__
+        if reading and not message.startswith(reading):
+            message = f"{reading}: {message}"
+        raise UserError(f"{path} is a corrupt run folder: {message}") from None
     return RunRecord(
         config=config,
         objective_names=names,
@@ -435,8 +484,12 @@ def _read_held_out(path: Path, config: dict, names: list[str], front: np.ndarray
     if not (path / HELD_OUT_FILE).is_file():
         raise ValueError(f"config.json describes held-out returns but {HELD_OUT_FILE} is missing")
     header, held_out = _read_csv(path / HELD_OUT_FILE)
-    if header != names or held_out.shape != front.shape:
-        raise ValueError(f"{HELD_OUT_FILE} does not match front.csv")
+    _check_header(HELD_OUT_FILE, header, names)
+    if held_out.shape != front.shape:
+        raise ValueError(
+            f"{HELD_OUT_FILE} does not match front.csv: {len(held_out)} policies where "
+            f"front.csv has {len(front)}"
+        )
     return held_out
 
 
@@ -445,12 +498,41 @@ def is_partial(path: Path) -> bool:
     return path.name.startswith(".") and PARTIAL_MARK in path.name
 
 
+def _walk(root: str | Path) -> Iterator[tuple[Path, list[str]]]:
+    """Every folder under ``root`` and the names of its other entries, symbolic links to
+    folders followed (a link back to a folder above it is not: it would never end), the
+    temporary folders of runs being written left out."""
+    real: dict[Path, str] = {}
+    for directory, subdirectories, files in os.walk(root, followlinks=True):
+        folder = Path(directory)
+        real[folder] = os.path.realpath(folder)
+        above = {real[p] for p in folder.parents if p in real}
+        if real[folder] in above or is_partial(folder):
+            subdirectories[:] = []
+            continue
+        subdirectories[:] = sorted(d for d in subdirectories if not is_partial(folder / d))
+        yield folder, files
+
+
+def broken_links(root: str | Path) -> list[Path]:
+    """The symbolic links under ``root`` whose target does not exist (a run that a link was
+    meant to bring in, and does not), sorted."""
+    return sorted(
+        folder / name
+        for folder, files in _walk(root)
+        for name in files
+        if (folder / name).is_symlink() and not (folder / name).exists()
+    )
+
+
 def find_runs(root: str | Path) -> list[Path]:
-    """Every complete run folder under ``root`` (those holding a config.json), sorted."""
-    root = Path(root)
-    found = []
-    for config in sorted(root.rglob("config.json")):
-        folder = config.parent
-        if not any(is_partial(p) for p in [folder, *folder.parents]) and folder != root.parent:
-            found.append(folder)
-    return found
+    """Every complete run folder under ``root`` (those holding a config.json), sorted.
+
+    Symbolic links to folders are followed, as a study follows them when it counts its runs
+    (but never back to a folder above: :func:`_walk`).
+    """
+    return sorted(
+        folder
+        for folder, files in _walk(root)
+        if "config.json" in files and (folder / "config.json").is_file()
+    )
