@@ -40,6 +40,38 @@ OBJECTIVE_NAMES: dict[str, tuple[str, ...]] = {
     "deep-sea-treasure-v0": ("treasure", "time"),
 }
 
+# The environments whose objectives carry MuJoCo's healthy reward ("alive bonus"), as
+# MO-Gymnasium 1.3's v5 classes add it: id -> (its value per healthy step, the objectives
+# that carry it). Hopper, Ant (info["reward_survive"]), Walker2d and Humanoid
+# (self.healthy_reward) add it to every objective of their reward vector, so "stay upright"
+# pays in every objective; Gymnasium's v5 pays it only while the body is healthy (1 per step,
+# 5 for Humanoid). HalfCheetah, Swimmer and Reacher have none. The alive-bonus shift
+# (``alive_shift``, docs/algorithm.md) applies to these objectives only.
+HEALTHY_REWARD: dict[str, tuple[float, tuple[int, ...]]] = {
+    "mo-hopper-v5": (1.0, (0, 1, 2)),
+    "mo-hopper-2obj-v5": (1.0, (0, 1)),
+    "mo-walker2d-v5": (1.0, (0, 1)),
+    "mo-ant-v5": (1.0, (0, 1, 2)),
+    "mo-ant-2obj-v5": (1.0, (0, 1)),
+    "mo-humanoid-v5": (5.0, (0, 1)),
+}
+
+
+def healthy_objectives(env_id: str) -> tuple[int, ...]:
+    """The objectives of ``env_id`` that carry a healthy reward (none: empty)."""
+    return HEALTHY_REWARD.get(env_id, (0.0, ()))[1]
+
+
+def check_alive_shift(env_id: str, shift: float) -> None:
+    """A one-line UserError for a positive ``shift`` on an environment without a healthy
+    reward."""
+    if shift and not healthy_objectives(env_id):
+        raise UserError(
+            f"alive_shift {shift:g} on {env_id}, whose objectives carry no healthy reward; "
+            f"it applies to {', '.join(HEALTHY_REWARD)}"
+        )
+
+
 # The seven MuJoCo environments of the paper's study.
 PAPER_ENVIRONMENTS: tuple[str, ...] = (
     "mo-reacher-v5",

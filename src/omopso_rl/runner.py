@@ -38,12 +38,12 @@ from .evaluation import DEFAULT_ENGINE, EvaluationSettings, check_engine
 from .heldout import evaluate_held_out
 from .pairing import avoided_calls, evaluation_basis, initial_population, pairing_entry, start_from
 from .policies import PolicySpec
-from .problem import make_problem
+from .problem import MORLProblem, make_problem
 from .resources import check_memory, installed_versions
 from .runconfig import new_config
 from .runfolder import HISTORY_COLUMNS, RunRecord, place_held_out
 from .seeding import derive_seed, evaluation_seed
-from .settings import ENVIRONMENT_SETTINGS, RunDefinition
+from .settings import DEFAULTS, ENVIRONMENT_SETTINGS, RunDefinition
 from .testproblems import TEST_PROBLEMS, TestProblem, is_test_problem
 
 
@@ -58,6 +58,15 @@ class RunSpec(RunDefinition):
         check_algorithm(self.algorithm)
         super().check()
         check_engine(self.engine or DEFAULT_ENGINE)
+        if lookup(self.algorithm).trains_on_its_own and (
+            self.observation_filter != DEFAULTS.observation_filter
+            or self.alive_shift != DEFAULTS.alive_shift
+        ):
+            raise UserError(
+                f"{self.algorithm} trains its own networks on its own normalised observations "
+                "and the environment's rewards: observation_filter and alive_shift do not "
+                "apply to it"
+            )
 
     def check_settings(self) -> None:
         """Every check a run makes before its first evaluation, made now (one line each),
@@ -125,6 +134,9 @@ def build_problem(spec: RunSpec) -> Problem:
         max_episode_steps=spec.max_episode_steps,
         activation=spec.activation,
         gamma=spec.gamma,
+        observation_filter=spec.observation_filter,
+        obs_std_floor=spec.obs_std_floor,
+        alive_shift=spec.alive_shift,
     )
 
 
@@ -182,11 +194,21 @@ def search(spec: RunSpec, entry: Entry, context: RunContext) -> SearchResult:
     history_fronts: dict[int, np.ndarray] = {}
     start = time.perf_counter()
     generation = 0
-    F = X = np.empty((0, 0))
+    F = X = trained = np.empty((0, 0))
+    # With a policy set-up (docs/algorithm.md) the front is in the environment's own units
+    # (no alive-bonus shift) and each policy keeps the filter's statistics it was evaluated
+    # under; with the paper's, both are the algorithm's own F and X.
+    morl = problem if isinstance(problem, MORLProblem) else None
     while algorithm.has_next():
         algorithm.next()
         opt = algorithm.opt
-        F, X = front_of(opt.get("F"), opt.get("X"))
+        trained, X = opt.get("F"), opt.get("X")
+        F = trained
+        if morl is not None:
+            morl.end_generation()
+            F = morl.returns_of(trained, X)
+        keep = non_dominated(F)
+        F, X, trained = F[keep], X[keep], trained[keep]
         counts = problem.counts()
         row = {
             "generation": generation,
@@ -200,6 +222,8 @@ def search(spec: RunSpec, entry: Entry, context: RunContext) -> SearchResult:
         if context.progress is not None:
             context.progress(row)
         generation += 1
+    if morl is not None:
+        X = morl.policies_of(trained, X)
     return SearchResult(
         objective_names=problem.objective_names,
         front=sign * F,
@@ -207,7 +231,7 @@ def search(spec: RunSpec, entry: Entry, context: RunContext) -> SearchResult:
         policy=problem.policy_spec,
         history={k: np.asarray(v) for k, v in history.items()},
         history_fronts=history_fronts,
-        evaluation=None if minimise else problem.settings,
+        evaluation=None if morl is None else morl.saved_settings(),
         evaluation_calls=problem.n_calls,
         shared_population=shared,
         warnings=run_warnings(problem.counts()),

@@ -123,12 +123,12 @@ def _check_name(setting: Setting, value: Any) -> str:
 
 
 def _check_sizes(setting: Setting, value: Any) -> tuple[int, ...]:
-    if (
-        not isinstance(value, list | tuple)
-        or not value
-        or not all(_is_int(v) and v >= 1 for v in value)
-    ):
-        raise UserError(f"{setting.name} must be a list of positive integers, got {value!r}")
+    """Positive integers; the empty list too (no hidden layer: a linear policy)."""
+    if not isinstance(value, list | tuple) or not all(_is_int(v) and v >= 1 for v in value):
+        raise UserError(
+            f"{setting.name} must be a list of positive integers ([] for none), got "
+            f"{list(value) if isinstance(value, tuple) else value!r}"
+        )
     return tuple(int(v) for v in value)
 
 
@@ -183,6 +183,8 @@ def _parse_number(setting: Setting, text: str) -> float:
 
 
 def _parse_sizes(setting: Setting, text: str) -> tuple[int, ...]:
+    if not text.strip():  # "": no hidden layer
+        return ()
     try:
         return tuple(int(v) for v in _items(text, "integers"))
     except ValueError:
@@ -239,7 +241,11 @@ class RunSettings:
         study_option=True,
     )
     hidden: tuple[int, ...] = declare(
-        "sizes", (4, 4, 4), "hidden layer sizes", shown="4,4,4", metavar="N,N,..."
+        "sizes",
+        (4, 4, 4),
+        'hidden layer sizes; empty ("" here, [] in a file): a linear policy',
+        shown="4,4,4",
+        metavar="N,N,...",
     )
     activation: str = declare("name", "tanh", "hidden activation: {choices}")
     bounds: tuple[float, float] = declare(
@@ -259,6 +265,28 @@ class RunSettings:
         "episode used; 0: none",
         minimum=0,
         study_option=True,
+    )
+    # The policy set-up of ARS (docs/algorithm.md, "Policy set-ups"): the policy sees its
+    # observations normalised by the run's running state statistics, and the training
+    # returns lose a constant per step (the alive bonus). The defaults are the paper's.
+    observation_filter: str = declare(
+        "name",
+        "none",
+        "observation normalisation: {choices} (mean-std: (s - mean) / std of the run's "
+        "states so far, updated once per generation)",
+    )
+    obs_std_floor: float = declare(
+        "number",
+        0.01,
+        "least standard deviation of the observation filter (mean-std)",
+        minimum=0.0,
+    )
+    alive_shift: float = declare(
+        "number",
+        0.0,
+        "subtracted per step from each training return that carries the healthy reward "
+        "(hopper, walker2d, ant, humanoid); held-out returns keep it",
+        minimum=0.0,
     )
 
     def check(self) -> None:
@@ -347,6 +375,9 @@ ENVIRONMENT_SETTINGS = (
     "bounds",
     "gamma",
     "engine",
+    "observation_filter",
+    "obs_std_floor",
+    "alive_shift",
 )
 
 

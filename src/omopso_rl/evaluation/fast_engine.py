@@ -17,7 +17,14 @@ import numpy as np
 from .. import envs
 from ..policies import ACTIVATIONS, PolicySpec
 from ..seeding import action_generator, episode_reset_seed
-from .contract import DIVERGED_RETURN, Evaluation, EvaluationSettings, diverged
+from .contract import (
+    DIVERGED_RETURN,
+    STATE_FIELDS,
+    Evaluation,
+    EvaluationSettings,
+    diverged,
+    states_of,
+)
 from .gym_engine import instability_count
 from .mujoco_direct import DirectSimulation, direct_family
 
@@ -138,8 +145,11 @@ def run_lockstep(
     episodes: int,
     limit: int | None,
     gamma: float,
+    records_states: bool = False,
 ) -> Evaluation:
-    """Run every (policy, episode) task to its end; the engine contract's returns."""
+    """Run every (policy, episode) task to its end; the engine contract's returns (and, with
+    ``records_states``, each task's sums of the states its policy acted on, in step order, as
+    the reference loop adds them)."""
     n_tasks = len(weights) * episodes
     episode_of_task = np.tile(np.arange(episodes), len(weights))
     policy = PopulationPolicy(spec, weights, np.repeat(np.arange(len(weights)), episodes))
@@ -152,11 +162,23 @@ def run_lockstep(
     returns = np.empty((n_tasks, simulation.n_objectives))
     total = np.zeros_like(returns)  # the live tasks' returns so far, in the order of ``live``
     diverged = np.zeros(n_tasks, dtype=bool)
+    lengths = np.zeros(n_tasks, dtype=np.int64)
+    recorded = None
+    if records_states:
+        recorded = (
+            np.zeros(n_tasks, dtype=np.int64),
+            np.zeros((n_tasks, spec.obs_dim)),
+            np.zeros((n_tasks, spec.obs_dim)),
+        )
     # every task starts at step 0, so one discount (gamma ** t, by repeated products) serves all
     discount = 1.0
     steps = t = 0
     with np.errstate(all="ignore"):
         while live.size:
+            if recorded is not None:
+                recorded[0][live] += 1
+                recorded[1][live] += obs
+                recorded[2][live] += obs * obs
             logits = policy.logits(live, obs)
             u = None if uniforms is None else uniforms.at(episode_of_task[live], t)
             actions = spec.actions(logits, u)
@@ -172,12 +194,22 @@ def run_lockstep(
                 total[bad] = DIVERGED_RETURN
                 diverged[live[bad]] = True
                 returns[live[finished]] = total[finished]
+                lengths[live[finished]] = t
                 keep = ~finished
                 live, total, obs = live[keep], total[keep], obs[keep]
+    shape = (len(weights), episodes)
+    if recorded is not None:  # a diverged episode adds no states
+        recorded = tuple(
+            np.where(diverged.reshape(-1, *[1] * (r.ndim - 1)), 0, r).reshape(*shape, *r.shape[1:])
+            for r in recorded
+        )
     return Evaluation(
-        returns=returns.reshape(len(weights), episodes, -1),
+        returns=returns.reshape(*shape, -1),
         steps=int(steps),
         diverged=int(diverged.sum()),
+        lengths=lengths.reshape(shape),
+        diverged_episodes=diverged.reshape(shape),
+        **states_of(recorded),
     )
 
 
@@ -186,7 +218,23 @@ def evaluate(settings: EvaluationSettings, weights: np.ndarray, seed: int) -> Ev
     n_tasks = len(weights) * settings.episodes
     if n_tasks == 0:
         n_objectives = envs.describe(settings.env_id)[2]
-        return Evaluation(returns=np.zeros((0, settings.episodes, n_objectives)), steps=0)
+        shape = (0, settings.episodes)
+        obs_dim = int(np.prod(envs.describe(settings.env_id)[0].shape))
+        return Evaluation(
+            returns=np.zeros((*shape, n_objectives)),
+            steps=0,
+            lengths=np.zeros(shape, dtype=np.int64),
+            diverged_episodes=np.zeros(shape, dtype=bool),
+            **states_of(
+                (
+                    np.zeros(shape, dtype=np.int64),
+                    np.zeros((*shape, obs_dim)),
+                    np.zeros((*shape, obs_dim)),
+                )
+                if settings.records_states
+                else None
+            ),
+        )
     family = direct_family(settings.env_id)
     if family is not None:
         spec = settings.policy_spec(family.env.observation_space, family.env.action_space)
@@ -194,7 +242,14 @@ def evaluate(settings: EvaluationSettings, weights: np.ndarray, seed: int) -> Ev
         simulation = DirectSimulation(family, n_tasks, settings.workers)
         try:
             return run_lockstep(
-                simulation, spec, weights, seed, settings.episodes, limit, settings.gamma
+                simulation,
+                spec,
+                weights,
+                seed,
+                settings.episodes,
+                limit,
+                settings.gamma,
+                settings.records_states,
             )
         finally:
             simulation.close()
@@ -214,13 +269,20 @@ def evaluate(settings: EvaluationSettings, weights: np.ndarray, seed: int) -> Ev
                 settings.episodes,
                 None,
                 settings.gamma,
+                settings.records_states,
             )
             for i in range(0, len(weights), group)
         ]
     finally:
         objects.close()
+    joined = {
+        name: np.concatenate([getattr(p, name) for p in parts])
+        for name in ("lengths", "diverged_episodes", *STATE_FIELDS)
+        if getattr(parts[0], name) is not None
+    }
     return Evaluation(
         returns=np.concatenate([p.returns for p in parts]),
         steps=sum(p.steps for p in parts),
         diverged=sum(p.diverged for p in parts),
+        **joined,
     )

@@ -8,7 +8,7 @@ import numpy as np
 from ..envs import make_env
 from ..policies import PolicySpec
 from ..seeding import action_generator, episode_reset_seed
-from .contract import DIVERGED_RETURN, Evaluation, EvaluationSettings
+from .contract import DIVERGED_RETURN, Evaluation, EvaluationSettings, states_of
 
 # MuJoCo warnings that mean the simulation became unstable (it then resets itself silently).
 _INSTABILITY_WARNINGS = ("mjWARN_BADQACC", "mjWARN_BADQPOS", "mjWARN_BADQVEL")
@@ -33,12 +33,14 @@ def run_episode(
     gamma: float,
     normaliser=None,
     observe=None,
+    states=None,
 ):
     """One episode: returns (vector return, steps, diverged).
 
     ``normaliser`` is the policy's observation normaliser (:meth:`PolicySpec.normaliser`).
     ``observe(step)``, if given, is called after the reset (step 0) and after each step that
     did not diverge, with the environment in that state (this is how videos are drawn).
+    ``states``, if given (count, sum, sum of squares), adds each state the policy acts on.
     """
     obs, _ = env.reset(seed=reset_seed)
     warnings_before = instability_count(env)
@@ -47,6 +49,11 @@ def run_episode(
     total = None
     discount, steps = 1.0, 0
     while True:
+        if states is not None:
+            state = np.ravel(np.asarray(obs, dtype=np.float64))
+            states[0] += 1
+            states[1] += state
+            states[2] += state * state
         logits = spec.logits(layers, spec.normalise(np.ravel(obs), normaliser))
         actions = spec.actions(logits, rng.random() if spec.action_type == "discrete" else None)
         action = int(actions) if spec.action_type == "discrete" else actions
@@ -76,13 +83,26 @@ def evaluate(settings: EvaluationSettings, weights: np.ndarray, seed: int) -> Ev
         spec = settings.policy_spec(env.observation_space, env.action_space)
         # MO-Gymnasium's environments add reward_space to gymnasium's Env
         n_objectives = int(np.prod(env.unwrapped.reward_space.shape))  # type: ignore[attr-defined]
-        returns = np.empty((len(weights), settings.episodes, n_objectives))
+        shape = (len(weights), settings.episodes)
+        returns = np.empty((*shape, n_objectives))
+        lengths = np.zeros(shape, dtype=np.int64)
+        bad_episodes = np.zeros(shape, dtype=bool)
+        recorded = None
+        if settings.records_states:
+            recorded = (
+                np.zeros(shape, dtype=np.int64),
+                np.zeros((*shape, spec.obs_dim)),
+                np.zeros((*shape, spec.obs_dim)),
+            )
         steps = diverged = 0
         for i, theta in enumerate(weights):
             layers = spec.unflatten(theta)
             normaliser = spec.normaliser(theta)
             for j in range(settings.episodes):
                 rng = action_generator(seed, j)
+                states = None
+                if recorded is not None:
+                    states = [0, np.zeros(spec.obs_dim), np.zeros(spec.obs_dim)]
                 ret, n, bad = run_episode(
                     env,
                     spec,
@@ -91,10 +111,23 @@ def evaluate(settings: EvaluationSettings, weights: np.ndarray, seed: int) -> Ev
                     rng,
                     settings.gamma,
                     normaliser,
+                    states=states,
                 )
                 returns[i, j] = ret
+                lengths[i, j] = n
+                bad_episodes[i, j] = bad
+                if recorded is not None and states is not None and not bad:
+                    for k in range(3):
+                        recorded[k][i, j] = states[k]
                 steps += n
                 diverged += bad
-        return Evaluation(returns=returns, steps=steps, diverged=diverged)
+        return Evaluation(
+            returns=returns,
+            steps=steps,
+            diverged=diverged,
+            lengths=lengths,
+            diverged_episodes=bad_episodes,
+            **states_of(recorded),
+        )
     finally:
         env.close()
