@@ -41,6 +41,9 @@ BAD = {
     "gamma": (1.5, "gamma must be a number in [0, 1], got 1.5"),
     "engine": (7, "engine must be a string"),
     "held_out_episodes": (-1, "held_out_episodes must be at least 0"),
+    "observation_filter": (3, "observation_filter must be a string"),
+    "obs_std_floor": (-0.5, "obs_std_floor must be a number in [0, inf], got -0.5"),
+    "alive_shift": (-1, "alive_shift must be a number in [0, inf], got -1"),
     "seed": (2**63, "seed must be at most"),
     "workers": (0, "workers must be at least 1"),
     "trial": (-2, "trial must be at least 0"),
@@ -151,7 +154,7 @@ def test_config_json_reads_back_as_the_run_settings():
         ({"version": 2}, "version 2; this omopso-rl reads version 1"),
         ({"gamma": "x"}, "config.json: gamma must be a number in [0, 1]"),
         ({"seed": -1}, "config.json: seed must be at least 0"),
-        ({"hidden": []}, "config.json: hidden must be a list of positive integers"),
+        ({"hidden": [0]}, "config.json: hidden must be a list of positive integers"),
         ({"held_out": {"episodes": 0}}, "held_out must be an object"),
     ],
 )
