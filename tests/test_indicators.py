@@ -8,8 +8,7 @@ from pymoo.indicators.hv import HV
 from pymoo.indicators.igd_plus import IGDPlus
 from pymoo.problems import get_problem
 
-from omopso_rl.evaluation import DIVERGED_RETURN
-from omopso_rl.indicators import (
+from omopso_rl.analysis.indicators import (
     HVBounds,
     bounded_hypervolume,
     compute_indicators,
@@ -18,10 +17,11 @@ from omopso_rl.indicators import (
     hv_bounds,
     hypervolume,
     igd_plus,
-    non_dominated,
+    non_dominated_points,
     normalise,
     reference_front,
 )
+from omopso_rl.evaluation import DIVERGED_RETURN
 
 STAIRCASE = np.array([[1.0, 3.0], [2.0, 2.0], [3.0, 1.0]])  # reward units, maximised
 
@@ -53,7 +53,7 @@ def test_hypervolume_of_zdt1_true_front_is_two_thirds():
 @pytest.mark.parametrize("m", [2, 3, 4])
 def test_hypervolume_matches_pymoo(m):
     rng = np.random.default_rng(m)
-    reference = non_dominated(rng.random((60, m)) * 10.0)
+    reference = non_dominated_points(rng.random((60, m)) * 10.0)
     points = rng.random((25, m)) * 12.0 - 1.0
     # pymoo minimises: 1 - normalised points, reference point (1, ..., 1).
     expected = HV(ref_point=np.ones(m)).do(1.0 - normalise(points, reference))
@@ -174,7 +174,7 @@ def test_bounds_come_from_the_non_dominated_points_of_each_front():
 @pytest.mark.parametrize("m", [2, 3, 4])
 def test_bounded_hypervolume_matches_pymoo_and_moocore(m):
     rng = np.random.default_rng(10 + m)
-    fronts = [non_dominated(rng.random((30, m)) * 10.0) for _ in range(3)]
+    fronts = [non_dominated_points(rng.random((30, m)) * 10.0) for _ in range(3)]
     bounds = hv_bounds(fronts)
     points = fronts[1]
     scaled = (bounds.best - points) / (bounds.best - bounds.worst)

@@ -9,16 +9,16 @@ import numpy as np
 import pytest
 from cli_checks import cli, one_line
 
-from omopso_rl.envs import HEALTHY_REWARD, describe, healthy_objectives, make_env
-from omopso_rl.errors import UserError
+from omopso_rl.core.envs import HEALTHY_REWARD, describe, healthy_objectives, make_env
+from omopso_rl.core.errors import UserError
+from omopso_rl.core.normalisation import RunningStates
+from omopso_rl.core.policies import PolicySpec
+from omopso_rl.core.run_settings import SETTINGS, RunSettings
+from omopso_rl.core.seeding import call_seed, episode_reset_seed
 from omopso_rl.evaluation import EvaluationSettings, evaluate
-from omopso_rl.normalisation import RunningStates
-from omopso_rl.policies import PolicySpec
-from omopso_rl.problem import MORLProblem, discounted_steps
-from omopso_rl.runner import RunSpec
-from omopso_rl.seeding import action_generator, call_seed, episode_reset_seed
-from omopso_rl.sensitivity.settings import parse as parse_sensitivity
-from omopso_rl.settings import SETTINGS, RunSettings
+from omopso_rl.evaluation.problem import MORLProblem, discounted_steps
+from omopso_rl.run.runner import RunSpec
+from omopso_rl.sensitivity.file import parse as parse_sensitivity
 from omopso_rl.study import build_study, parse_study
 
 
