@@ -506,3 +506,38 @@ def test_a_shifted_run_records_its_front_in_the_environments_units(algorithm, mo
     for row, weights in zip(record.front, record.weights, strict=True):
         own = [returns for x, returns in seen if np.array_equal(x, weights)]
         assert any(np.array_equal(row, returns) for returns in own), row
+
+
+def test_the_set_up_study_files_share_the_panel_full_budgets_seed_and_trials():
+    root = Path(__file__).parent.parent / "studies"
+    panel = load_study(root / "panel-full.toml")
+    studies = {p.stem: load_study(p) for p in sorted(root.glob("setup-full-*.toml"))}
+    assert len(studies) == 6
+    setups = set()
+    for name, study in studies.items():
+        assert study.paired and study.seed == studies["setup-full-paper"].seed
+        assert set(study.algorithms) == {
+            "omopso",
+            "omopso-plus",
+            "nsga2",
+            "agemoea2",
+            "cmopso",
+            "spea2",
+        }
+        for key in ("pop_size", "generations", "episodes", "max_episode_steps", "trials"):
+            assert getattr(study, key) == getattr(panel, key), (name, key)
+        assert study.held_out_episodes == panel.held_out_episodes
+        shifted = study.alive_shift == 1.0
+        assert set(study.environments) == (
+            {"mo-hopper-v5"} if shifted else {"mo-hopper-v5", "mo-halfcheetah-v5"}
+        )
+        setups.add((study.hidden, study.observation_filter, shifted))
+    assert setups == {
+        (hidden, observation_filter, shifted)
+        for hidden, observation_filter in [
+            ((4, 4, 4), "none"),
+            ((), "mean-std"),
+            ((4, 4, 4), "mean-std"),
+        ]
+        for shifted in (False, True)
+    }
