@@ -198,18 +198,20 @@ def run_lockstep(
                 keep = ~finished
                 live, total, obs = live[keep], total[keep], obs[keep]
     shape = (len(weights), episodes)
+    states = None
     if recorded is not None:  # a diverged episode adds no states
-        recorded = tuple(
+        counts, sums, squares = (
             np.where(diverged.reshape(-1, *[1] * (r.ndim - 1)), 0, r).reshape(*shape, *r.shape[1:])
             for r in recorded
         )
+        states = (counts, sums, squares)
     return Evaluation(
         returns=returns.reshape(*shape, -1),
         steps=int(steps),
         diverged=int(diverged.sum()),
         lengths=lengths.reshape(shape),
         diverged_episodes=diverged.reshape(shape),
-        **states_of(recorded),
+        **states_of(states),
     )
 
 
@@ -219,7 +221,7 @@ def evaluate(settings: EvaluationSettings, weights: np.ndarray, seed: int) -> Ev
     if n_tasks == 0:
         n_objectives = envs.describe(settings.env_id)[2]
         shape = (0, settings.episodes)
-        obs_dim = int(np.prod(envs.describe(settings.env_id)[0].shape))
+        obs_dim = int(np.prod(envs.describe(settings.env_id)[0].shape or ()))
         return Evaluation(
             returns=np.zeros((*shape, n_objectives)),
             steps=0,

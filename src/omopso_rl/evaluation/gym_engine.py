@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import mujoco
 import numpy as np
 
@@ -100,7 +102,7 @@ def evaluate(settings: EvaluationSettings, weights: np.ndarray, seed: int) -> Ev
             normaliser = spec.normaliser(theta)
             for j in range(settings.episodes):
                 rng = action_generator(seed, j)
-                states = None
+                states: list[Any] | None = None
                 if recorded is not None:
                     states = [0, np.zeros(spec.obs_dim), np.zeros(spec.obs_dim)]
                 ret, n, bad = run_episode(
@@ -117,8 +119,9 @@ def evaluate(settings: EvaluationSettings, weights: np.ndarray, seed: int) -> Ev
                 lengths[i, j] = n
                 bad_episodes[i, j] = bad
                 if recorded is not None and states is not None and not bad:
-                    for k in range(3):
-                        recorded[k][i, j] = states[k]
+                    recorded[0][i, j] = int(states[0])
+                    recorded[1][i, j] = states[1]
+                    recorded[2][i, j] = states[2]
                 steps += n
                 diverged += bad
         return Evaluation(

@@ -135,23 +135,22 @@ class MORLProblem(Problem):
         if self.states is None:
             return
         pending, self._pending = self._pending, []
-        counts = [
-            r.state_counts for r in pending if r.state_counts is not None and r.state_counts.size
-        ]
-        if not counts:
-            return
-        sums = [r.state_sums for r in pending if r.state_counts is not None and r.state_counts.size]
-        squares = [
-            r.state_squares for r in pending if r.state_counts is not None and r.state_counts.size
-        ]
         dim = self.policy_spec.obs_dim
         total, square = np.zeros(dim), np.zeros(dim)
         count = 0
-        for c, s, q in zip(counts, sums, squares, strict=True):  # calls, policies, episodes
-            for k in range(c.size):
-                count += int(c.flat[k])
-                total += s.reshape(-1, dim)[k]
-                square += q.reshape(-1, dim)[k]
+        for result in pending:  # its calls in order, then policy by policy, episode by episode
+            if result.state_counts is None or result.state_sums is None:
+                continue
+            assert result.state_squares is not None
+            counts = result.state_counts.reshape(-1)
+            sums = result.state_sums.reshape(-1, dim)
+            squares = result.state_squares.reshape(-1, dim)
+            for k in range(len(counts)):
+                count += int(counts[k])
+                total += sums[k]
+                square += squares[k]
+        if not count:
+            return
         self.states.add(count, total, square)
         self.normalisers.append(self.states.normaliser(self.settings.obs_std_floor))
 
