@@ -63,7 +63,9 @@ class MORLProblem(Problem):
         observation_space, action_space, n_objectives = describe(settings.env_id)
         self.settings = settings
         # the evaluated policies (with the filter on, each vector starts with its normaliser)
-        self.policy_spec = settings.policy_spec(observation_space, action_space)
+        self.policy_spec = replace(settings, policy=None).policy_spec(
+            observation_space, action_space
+        )
         self.objective_names = objective_names(settings.env_id, n_objectives)
         self.weight_bounds = (low, high)
         self.seed = int(seed)
