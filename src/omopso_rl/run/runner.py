@@ -47,7 +47,7 @@ from ..core.envs import check_env_id
 from ..core.errors import UserError
 from ..core.memory import check_memory
 from ..core.policies import PolicySpec
-from ..core.run_settings import ENVIRONMENT_SETTINGS, RunDefinition
+from ..core.run_settings import DEFAULTS, ENVIRONMENT_SETTINGS, RunDefinition
 from ..core.seeding import derive_seed, evaluation_seed
 from ..core.testproblems import TEST_PROBLEMS, TestProblem, is_test_problem
 from ..core.versions import installed_versions
@@ -76,6 +76,15 @@ class RunSpec(RunDefinition):
         check_algorithm(self.algorithm)
         super().check()
         check_engine(self.engine or DEFAULT_ENGINE)
+        if lookup(self.algorithm).trains_on_its_own and (
+            self.observation_filter != DEFAULTS.observation_filter
+            or self.alive_shift != DEFAULTS.alive_shift
+        ):
+            raise UserError(
+                f"{self.algorithm} trains its own networks on its own normalised observations "
+                "and the environment's rewards: observation_filter and alive_shift do not "
+                "apply to it"
+            )
 
     def check_settings(self) -> None:
         """Every check a run makes before its first evaluation, made now (one line each),
@@ -193,13 +202,23 @@ def search(spec: RunSpec, entry: Entry, context: RunContext) -> SearchResult:
     history_fronts: dict[int, np.ndarray] = {}
     start = time.perf_counter()
     generation = 0
-    F = X = np.empty((0, 0))
+    F = X = trained = np.empty((0, 0))
+    # With a policy set-up (docs/algorithm.md) the front is in the environment's own units
+    # (no alive-bonus shift) and each policy keeps the filter's statistics it was evaluated
+    # under; with the paper's, both are the algorithm's own F and X.
+    morl = problem if isinstance(problem, MORLProblem) else None
     while True:
         with _failing(entry, own, f"generation {generation}"):
             if not algorithm.has_next():
                 break
             algorithm.next()
-        F, X = _front_of_result(entry, algorithm.opt, generation, problem.n_obj)
+        trained, X = _result_of(entry, algorithm.opt, generation, problem.n_obj)
+        F = trained
+        if morl is not None:
+            morl.end_generation()
+            F = morl.returns_of(trained, X)
+        keep = non_dominated_mask(F)
+        F, X, trained = F[keep], X[keep], trained[keep]
         counts = problem.counts()
         row = {
             "generation": generation,
@@ -213,6 +232,8 @@ def search(spec: RunSpec, entry: Entry, context: RunContext) -> SearchResult:
         if context.progress is not None:
             context.progress(row)
         generation += 1
+    if morl is not None:
+        X = morl.policies_of(trained, X)
     return SearchResult(
         objective_names=problem.objective_names,
         front=sign * F,
@@ -220,7 +241,7 @@ def search(spec: RunSpec, entry: Entry, context: RunContext) -> SearchResult:
         policy=problem.policy_spec,
         history={k: np.asarray(v) for k, v in history.items()},
         history_fronts=history_fronts,
-        evaluation=context.evaluation,
+        evaluation=None if morl is None else morl.saved_settings(),
         evaluation_calls=problem.n_calls,
         shared_population=shared,
         warnings=run_warnings(problem.counts()),
@@ -242,11 +263,9 @@ def _failing(entry: Entry, own: bool, stage: str) -> Iterator[None]:
         ) from None
 
 
-def _front_of_result(
-    entry: Entry, opt, generation: int, n_obj: int
-) -> tuple[np.ndarray, np.ndarray]:
-    """The front of ``algorithm.opt`` after ``generation``; a one-line UserError where it holds
-    no solution, or solutions of the wrong shape (a researcher's algorithm)."""
+def _result_of(entry: Entry, opt, generation: int, n_obj: int) -> tuple[np.ndarray, np.ndarray]:
+    """``F`` and ``X`` of ``algorithm.opt`` after ``generation``; a one-line UserError where it
+    holds no solution, or solutions of the wrong shape (a researcher's algorithm)."""
     F = None if opt is None else opt.get("F")
     X = None if opt is None else opt.get("X")
     try:
@@ -259,7 +278,7 @@ def _front_of_result(
             f"algorithm {entry.name!r} gave an empty result in generation {generation} (its "
             f"opt holds no solution with {n_obj} objectives): nothing to write"
         )
-    return front_of(F, X)
+    return F, X
 
 
 def record(spec: RunSpec, result: SearchResult) -> RunRecord:
