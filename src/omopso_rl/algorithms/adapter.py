@@ -65,6 +65,8 @@ class SearchResult:
     # What a user must know about the results (config.json's "warnings"); None: the
     # algorithm has no such check and its config.json has no "warnings" entry.
     warnings: list[str] | None = None
+    # The columns of diagnostics.csv (omopso_rl.run.diagnostics); None: not recorded.
+    diagnostics: dict[str, list[float]] | None = None
 
     @property
     def n_var(self) -> int:

@@ -19,6 +19,7 @@ DISPLAY_NAMES: dict[str, str] = {
     "agemoea2": "AGE-MOEA-II",
     "como-cmaes": "COMO-CMA-ES",
     "cmaes-ws": "CMA-ES-WS",
+    "omopso-bb": "OMOPSO-BB",
 }
 
 

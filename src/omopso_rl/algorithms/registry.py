@@ -113,6 +113,7 @@ ALGORITHMS: dict[str, Entry] = {
         Entry("agemoea2", factory="omopso_rl.algorithms.baselines:make_agemoea2"),
         Entry("como-cmaes", factory="omopso_rl.algorithms.cmaes:make_como_cmaes"),
         Entry("cmaes-ws", factory="omopso_rl.algorithms.cmaes:make_cmaes_ws"),
+        Entry("omopso-bb", factory="omopso_rl.algorithms.registry:make_omopso_bb"),
     )
 }
 
@@ -139,6 +140,14 @@ def make_omopso_plus(pop_size: int, n_obj: int, **options) -> Algorithm:
     exclude = ("self", "pop_size", "variant", "output")
     check_options("omopso-plus", OMOPSO.__init__, options, exclude=exclude)
     return OMOPSO(pop_size=pop_size, variant="plus", **options)
+
+
+def make_omopso_bb(pop_size: int, n_obj: int, **options) -> Algorithm:
+    """OMOPSO-BB (``variant="bare-bones"``): the paper's OMOPSO-RL with bare-bones moves,
+    elitist survival and SMPSO's mutation (docs/algorithm.md)."""
+    exclude = ("self", "pop_size", "variant", "output")
+    check_options("omopso-bb", OMOPSO.__init__, options, exclude=exclude)
+    return OMOPSO(pop_size=pop_size, variant="bare-bones", **options)
 
 
 def check_options(name: str, function: Callable, options: dict, exclude=()) -> dict:

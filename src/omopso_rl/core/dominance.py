@@ -50,6 +50,38 @@ def non_dominated_mask(F: np.ndarray) -> np.ndarray:
     return cast(np.ndarray, ~dominance_matrix(F).any(axis=0))  # an axis reduction (see above)
 
 
+def non_dominated_ranks(F: np.ndarray) -> np.ndarray:
+    """The non-dominated rank of each row of ``F`` (0 for the first front, then 1, ...)."""
+    F = np.asarray(F, dtype=float)
+    dominated_by = dominance_matrix(F)
+    ranks = np.full(len(F), -1)
+    rank = 0
+    while (ranks < 0).any():
+        left = ranks < 0
+        # rows no other unranked row dominates
+        front = left & ~(dominated_by & left[:, None]).any(axis=0)
+        ranks[front] = rank
+        rank += 1
+    return ranks
+
+
+def elitist_survivors(F: np.ndarray, n: int) -> np.ndarray:
+    """Indices of the ``n`` rows of ``F`` that NSGA-II's survival keeps: whole fronts by rank,
+    the last one cut by crowding distance (larger first, ties by row order), in that order."""
+    F = np.asarray(F, dtype=float)
+    ranks = non_dominated_ranks(F)
+    kept: list[int] = []
+    for rank in range(int(ranks.max(initial=-1)) + 1):
+        front = np.flatnonzero(ranks == rank)
+        if len(kept) + len(front) > n:
+            distance = crowding_distance(F[front])
+            order = np.argsort(-distance, kind="stable")
+            kept.extend(front[order[: n - len(kept)]])
+            break
+        kept.extend(front)
+    return np.asarray(kept, dtype=int)
+
+
 def first_occurrences(rows: np.ndarray) -> np.ndarray:
     """Sorted indices of the first occurrence of every distinct row of ``rows``."""
     rows = np.asarray(rows)

@@ -25,6 +25,7 @@ from ..core.run_settings import ENVIRONMENT_SETTINGS
 from ..core.testproblems import DECISION_VECTOR
 from ..evaluation import DEFAULT_ENGINE, EvaluationSettings
 from .config import RunConfig, read_config
+from .diagnostics import DIAGNOSTICS, DIAGNOSTICS_FILE, diagnostics_rows
 from .outputs import (  # what a run folder holds is declared with the other folders' kinds
     PARTIAL_MARK,
     RUN_FILES,
@@ -59,6 +60,9 @@ class RunRecord:
     history_fronts: dict[int, np.ndarray] = field(default_factory=dict)  # generation -> (k_g, m)
     path: Path | None = None
     held_out: np.ndarray | None = None  # (k, m) held-out mean returns, rows as in front
+    # the columns of diagnostics.csv (omopso_rl.run.diagnostics), written when present; a
+    # loaded record leaves them out
+    diagnostics: dict[str, list[float]] | None = None
 
     @property
     def env_id(self) -> str:
@@ -255,6 +259,12 @@ def _fill_run(partial: Path, record: RunRecord, config_text: str, figure: RunFig
         ["generation", *names],
         ([int(g), *_fmt(row)] for g, front in record.history_fronts.items() for row in front),
     )
+    if record.diagnostics is not None:
+        _write_csv(
+            partial / DIAGNOSTICS_FILE,
+            ["generation", *DIAGNOSTICS],
+            diagnostics_rows(record.diagnostics),
+        )
     if figure is not None:
         figure(record, partial)
 

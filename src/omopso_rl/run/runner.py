@@ -54,6 +54,7 @@ from ..core.versions import installed_versions
 from ..evaluation import DEFAULT_ENGINE, EvaluationSettings, check_engine
 from ..evaluation.problem import MORLProblem
 from .config import new_config
+from .diagnostics import DIAGNOSTICS, generation_diagnostics
 from .folder import HISTORY_COLUMNS, RunRecord, place_held_out
 from .held_out import evaluate_held_out
 from .paired_trials import (
@@ -199,6 +200,8 @@ def search(spec: RunSpec, entry: Entry, context: RunContext) -> SearchResult:
             verbose=False,
         )
     history: dict[str, list[float]] = {name: [] for name in HISTORY_COLUMNS}
+    diagnostics: dict[str, list[float]] = {name: [] for name in DIAGNOSTICS}
+    before = problem.counts()
     history_fronts: dict[int, np.ndarray] = {}
     start = time.perf_counter()
     generation = 0
@@ -228,6 +231,9 @@ def search(spec: RunSpec, entry: Entry, context: RunContext) -> SearchResult:
         }
         for name in HISTORY_COLUMNS:
             history[name].append(row[name])
+        for name, value in generation_diagnostics(algorithm, counts, before).items():
+            diagnostics[name].append(value)
+        before = counts
         history_fronts[generation] = sign * F
         if context.progress is not None:
             context.progress(row)
@@ -241,6 +247,7 @@ def search(spec: RunSpec, entry: Entry, context: RunContext) -> SearchResult:
         policy=problem.policy_spec,
         history={k: np.asarray(v) for k, v in history.items()},
         history_fronts=history_fronts,
+        diagnostics=diagnostics,
         evaluation=None if morl is None else morl.saved_settings(),
         evaluation_calls=problem.n_calls,
         shared_population=shared,
@@ -328,6 +335,7 @@ def record(spec: RunSpec, result: SearchResult) -> RunRecord:
         history=result.history,
         history_fronts=result.history_fronts,
         held_out=held_out,
+        diagnostics=result.diagnostics,
     )
 
 

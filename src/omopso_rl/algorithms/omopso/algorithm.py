@@ -33,13 +33,12 @@ from pymoo.termination.max_eval import MaximumFunctionCallTermination
 from pymoo.termination.max_gen import MaximumGenerationTermination
 from pymoo.util.display.multi import MultiObjectiveOutput
 
-from ...core.dominance import sanitize_objectives
 from ...core.errors import UserError
 from ...core.run_settings import DEFAULTS
-from .archive import ArchivePopulation, archive_rules, objectives, positions
+from .archive import ArchivePopulation, archive_rules, positions
 from .member_evaluations import member_evaluations
 from .mutation import mutation_of
-from .operators import binary_tournament, confine_to_bounds, update_personal_best
+from .operators import binary_tournament, confine_to_bounds
 from .parameters import (
     ALGORITHM_KEYWORDS,
     INERTIA_RULES,
@@ -53,7 +52,8 @@ from .parameters import (
     OMOPSOParameters,
     takes_options,
 )
-from .velocity import velocity_rule
+from .survival import Swarm, survival_of
+from .velocity import move_rule
 
 __all__ = [
     "ALGORITHM_KEYWORDS",
@@ -113,6 +113,8 @@ class OMOPSO(Algorithm):
         self.epsilon: np.ndarray | None = None
         self.mutation_probability: float | None = None
         self.initial_positions: np.ndarray | None = None
+        self._parent_velocity: np.ndarray | None = None
+        self._last: dict[str, float] = {}
 
     def start_from(self, X: np.ndarray) -> None:
         """Start from the positions ``X`` (``pop_size`` rows) instead of a uniform draw of
@@ -150,7 +152,8 @@ class OMOPSO(Algorithm):
         self.crowding, self.leaders_update, self.archive_update = archive_rules(
             params, problem.n_obj, problem.n_var, self.leaders_capacity
         )
-        self.move = velocity_rule(params, self.xl, self.xu)
+        self.move = move_rule(params, self.xl, self.xu)
+        self.survival = survival_of(params.survival, params.personal_best_rule)
         self.confine = partial(confine_to_bounds, xl=self.xl, xu=self.xu, rule=params.boundary)
         self.mutate = mutation_of(params, self.xl, self.xu, self.mutation_probability)
         self.local_steps, self.reevaluation = member_evaluations(
@@ -201,6 +204,7 @@ class OMOPSO(Algorithm):
         update = self.n_iter - 1  # velocity updates so far, this one included
         planned = self._planned_generations()
         best = positions(self.personal_best, n_var)
+        self._parent_velocity = self.velocity
         V = self.move(self.velocity, X, best, leader, update, planned, rng)
         X, self.velocity = self.confine(X + V, V)
         X = self.mutate(X, update, planned, rng)
@@ -217,15 +221,16 @@ class OMOPSO(Algorithm):
             raise ValueError("OMOPSO follows pymoo's ask-and-tell scheme: give it the infills")
         n_swarm = self.parameters.swarm_size
         n_offered = n_swarm + self.local_steps.n
-        swarm = infills[:n_swarm]
-        self.pop = swarm
         assert self.personal_best is not None and self._epsilon_archive is not None
-        n_obj = self.problem.n_obj
-        replace = update_personal_best(
-            sanitize_objectives(objectives(swarm, n_obj)),
-            sanitize_objectives(objectives(self.personal_best, n_obj)),
+        assert self.velocity is not None and self._parent_velocity is not None
+        old = Swarm(self.pop, self._parent_velocity, self.personal_best)
+        moved = Swarm(infills[:n_swarm], self.velocity, self.personal_best)
+        swarm, self._last = self.survival(old, moved, self.problem.n_obj)
+        self.pop, self.velocity, self.personal_best = (
+            swarm.particles,
+            swarm.velocity,
+            swarm.personal_best,
         )
-        self.personal_best[replace] = swarm[replace]
         archive = self.local_steps.absorb(
             infills[n_swarm:n_offered], self._epsilon_archive, self.epsilon
         )
@@ -240,6 +245,22 @@ class OMOPSO(Algorithm):
         self._epsilon_archive, self.epsilon = self.archive_update.offer(
             self._epsilon_archive, candidates
         )
+
+    def diagnostics(self) -> dict[str, float]:
+        """The swarm after the last generation (``diagnostics.csv``, docs/algorithm.md): the
+        ε-archive's and the leaders' sizes, the mean ``|v|`` per weight, the share of weights at
+        a bound, and the shares of personal bests replaced and of moved particles kept."""
+        n_var = self.problem.n_var
+        X = positions(self.pop, n_var)
+        at_bound = (X <= self.xl) | (X >= self.xu)
+        velocity = self.velocity if self.velocity is not None else np.zeros_like(X)
+        return {
+            "archive_size": 0 if self._epsilon_archive is None else len(self._epsilon_archive),
+            "leaders": 0 if self.leaders is None else len(self.leaders),
+            "mean_abs_velocity": float(np.abs(velocity).mean()),
+            "at_bounds": float(at_bound.mean()),
+            **self._last,
+        }
 
     def _set_optimum(self) -> None:
         self.opt = self._epsilon_archive

@@ -28,6 +28,9 @@ from .operators import BOUNDARY_RULES
 
 INERTIA_RULES = ("schedule", "uniform")
 MUTATIONS = ("polynomial", "thirds")
+MOVES = ("velocity", "bare-bones")
+SURVIVALS = ("generational", "elitist")
+PERSONAL_BEST_RULES = ("non-dominated", "dominance")
 
 # Keywords that go on to pymoo's Algorithm.
 ALGORITHM_KEYWORDS = frozenset(
@@ -87,6 +90,15 @@ VARIANT_DEFAULTS: dict[str, dict[str, Any]] = {
         "leaders_capacity": 100,
     },
     "plus": {key: value for name in PLUS_KEPT for key, value in PLUS_ADDITIONS[name].items()},
+    # OMOPSO-BB (docs/algorithm.md, "The swarm at full length"): bare-bones moves around the
+    # personal best and the leader, elitist survival of the swarm, a personal best replaced only
+    # by a position that dominates it, SMPSO's light mutation.
+    "bare-bones": {
+        "move": "bare-bones",
+        "survival": "elitist",
+        "personal_best_rule": "dominance",
+        **PLUS_ADDITIONS["mutation"],
+    },
 }
 # The variants: one entry of VARIANT_DEFAULTS each (a variant is checked against that table).
 VARIANTS = tuple(VARIANT_DEFAULTS)
@@ -171,7 +183,9 @@ class OMOPSOParameters:
     :meth:`for_variant`, which takes a variant's defaults and checks the result.
     """
 
-    variant: str = _setting("paper", "a name of VARIANT_DEFAULTS (paper, classic, plus)", _variant)
+    variant: str = _setting(
+        "paper", "a name of VARIANT_DEFAULTS (paper, classic, plus, bare-bones)", _variant
+    )
     pop_size: int = _setting(
         20,
         "evaluations per generation (the swarm, unless local steps or re-evaluations take some)",
@@ -214,6 +228,25 @@ class OMOPSOParameters:
     )
     random_per_dimension: bool = _setting(
         False, "r1, r2 one per particle (Algorithm 1) or one per particle and variable"
+    )
+    move: str = _setting(
+        "velocity",
+        "velocity (x + v, Algorithm 1) or bare-bones (a draw N((pBest + L) / 2, |pBest - L|) "
+        "per weight, Kennedy's bare-bones swarm)",
+        _one_of(MOVES),
+    )
+    survival: str = _setting(
+        "generational",
+        "generational (every particle moves to its new position, Algorithm 1) or elitist (the "
+        "next swarm is the best swarm-size of the old swarm and the moved particles, by "
+        "non-dominated rank, then crowding distance)",
+        _one_of(SURVIVALS),
+    )
+    personal_best_rule: str = _setting(
+        "non-dominated",
+        "a particle's pBest moves to its new position unless the pBest dominates it "
+        "(non-dominated, the paper's) or only when the new position dominates it (dominance)",
+        _one_of(PERSONAL_BEST_RULES, "personal-best rule"),
     )
     mutation: str = _setting(
         "polynomial",

@@ -137,6 +137,28 @@ class VelocityRule:
         return self.limit(self.constrict(V, c1, c2))
 
 
+@dataclass(frozen=True)
+class BareBones:
+    """Kennedy's bare-bones move (2003), as multi-objective swarms use it (Zhang, Gong & Ding
+    2012): each weight of the new position is drawn from ``N((pBest + L) / 2, |pBest − L|)``,
+    so that the draws close in as personal bests and leaders agree; returned as the step from
+    ``x`` (the "velocity"), which no later move reads."""
+
+    def __call__(
+        self,
+        V: np.ndarray,
+        X: np.ndarray,
+        personal_best: np.ndarray,
+        leader: np.ndarray,
+        update: int,
+        planned: float,
+        rng: np.random.Generator,
+    ) -> np.ndarray:
+        best, leader = np.asarray(personal_best, dtype=float), np.asarray(leader, dtype=float)
+        centre, spread = (best + leader) / 2, np.abs(best - leader)
+        return centre + spread * rng.standard_normal(X.shape) - X
+
+
 def _coefficient(value, end, span: float) -> Schedule:
     # np.isscalar's stub narrows to numpy's scalar types, never to a float: hence the casts
     if end is not None:
@@ -144,6 +166,11 @@ def _coefficient(value, end, span: float) -> Schedule:
     if np.isscalar(value):
         return Constant(float(cast(float, value)))
     return Uniform(*cast(tuple[float, float], value))
+
+
+def move_rule(params: OMOPSOParameters, xl: np.ndarray, xu: np.ndarray) -> VelocityRule | BareBones:
+    """The move of ``params``: the velocity update, or the bare-bones draw."""
+    return BareBones() if params.move == "bare-bones" else velocity_rule(params, xl, xu)
 
 
 def velocity_rule(params: OMOPSOParameters, xl: np.ndarray, xu: np.ndarray) -> VelocityRule:
