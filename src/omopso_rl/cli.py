@@ -1,4 +1,8 @@
-"""The ``omopso-rl`` command: one sub-command per module of :mod:`omopso_rl.commands`."""
+"""The ``omopso-rl`` command: one sub-command per module of :mod:`omopso_rl.commands`.
+
+Each module says what its command is (``HELP``, ``DESCRIPTION``), adds its options
+(``add_arguments(parser)``, where it has any) and runs it (``run(args)``).
+"""
 
 from __future__ import annotations
 
@@ -58,7 +62,12 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
             if error.name == f"omopso_rl.commands.{name}":
                 continue
             raise
-        module.add_parser(subparsers)
+        command_parser = subparsers.add_parser(
+            name.replace("_", "-"), help=module.HELP, description=module.DESCRIPTION
+        )
+        if hasattr(module, "add_arguments"):  # a command with options (envs has none)
+            module.add_arguments(command_parser)
+        command_parser.set_defaults(handler=module.run)
     return parser
 
 

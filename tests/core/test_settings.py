@@ -3,13 +3,12 @@ module (omopso_rl.run.config): everything derived from the declaration agrees wi
 
 from __future__ import annotations
 
-import argparse
 import json
 from dataclasses import fields
 
 import pytest
 
-from omopso_rl.commands.run import add_parser as add_run_parser
+from omopso_rl.cli import build_parser
 from omopso_rl.commands.study import OVERRIDES
 from omopso_rl.core import run_settings as settings_module
 from omopso_rl.core.errors import UserError
@@ -85,8 +84,7 @@ def test_the_study_schema_and_table_come_from_the_declaration():
 
 
 def test_the_run_command_has_an_option_per_setting_with_its_default():
-    parser = argparse.ArgumentParser()
-    add_run_parser(parser.add_subparsers())
+    parser = build_parser("run")
     run = parser._subparsers._group_actions[0].choices["run"]  # type: ignore[union-attr]
     options = {action.dest: action for action in run._actions}
     for name, setting in SETTINGS.items():

@@ -8,16 +8,12 @@ import gymnasium as gym
 
 from ..core.envs import OBJECTIVE_NAMES, PAPER_ENVIRONMENTS, install_hint, missing_packages
 
-
-def add_parser(subparsers) -> None:
-    parser = subparsers.add_parser(
-        "envs",
-        help="list the MO-Gymnasium environment ids",
-        description="Print every registered MO-Gymnasium environment id, one per line; the "
-        "paper's seven MuJoCo environments are marked with *, and those whose optional "
-        "packages are not installed here with the command that installs them.",
-    )
-    parser.set_defaults(handler=run)
+HELP = "list the MO-Gymnasium environment ids"
+DESCRIPTION = (
+    "Print every registered MO-Gymnasium environment id, one per line; the "
+    "paper's seven MuJoCo environments are marked with *, and those whose optional "
+    "packages are not installed here with the command that installs them."
+)
 
 
 def environment_ids() -> list[str]:

@@ -21,14 +21,14 @@ from ..run.outputs import EVALUATION_CSV, check_output, write_text_atomic
 from ..run.runner import RunSpec
 from .common import add_engine_options, folder_path, non_negative_int, positive_int
 
+HELP = "re-evaluate the saved policies of a run folder"
+DESCRIPTION = (
+    "Reload the policies of RUN_DIR and print their mean returns over fresh "
+    "seeded episodes (same episode cap and discount as the run unless overridden)."
+)
 
-def add_parser(subparsers) -> None:
-    parser = subparsers.add_parser(
-        "evaluate",
-        help="re-evaluate the saved policies of a run folder",
-        description="Reload the policies of RUN_DIR and print their mean returns over fresh "
-        "seeded episodes (same episode cap and discount as the run unless overridden).",
-    )
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "run_dir", type=folder_path, metavar="RUN_DIR", help="a folder written by omopso-rl run"
     )
@@ -53,7 +53,6 @@ def add_parser(subparsers) -> None:
         action="store_true",
         help="replace an existing --out file (only a table this command wrote)",
     )
-    parser.set_defaults(handler=run)
 
 
 def table(header: list[str], rows: list[list[str]]) -> str:

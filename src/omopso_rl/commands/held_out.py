@@ -20,16 +20,16 @@ from ..run.runner import RunSpec
 from ..study import STUDY_FILE
 from .common import folder_path, positive_int
 
+HELP = "re-evaluate the final set of existing run folders on held-out episodes"
+DESCRIPTION = (
+    "For every run folder under RESULTS_DIR (a study folder, or one run folder) "
+    "that has no held-out returns over --episodes episodes yet, evaluate the policies of "
+    "its front on held-out episodes and write held_out.csv, exactly as a run does after "
+    "its search (see docs/run-folder.md). Resumable: folders already done are skipped."
+)
 
-def add_parser(subparsers) -> None:
-    parser = subparsers.add_parser(
-        "held-out",
-        help="re-evaluate the final set of existing run folders on held-out episodes",
-        description="For every run folder under RESULTS_DIR (a study folder, or one run folder) "
-        "that has no held-out returns over --episodes episodes yet, evaluate the policies of "
-        "its front on held-out episodes and write held_out.csv, exactly as a run does after "
-        "its search (see docs/run-folder.md). Resumable: folders already done are skipped.",
-    )
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "results_dir", type=folder_path, metavar="RESULTS_DIR", help="a study or run folder"
     )
@@ -52,7 +52,6 @@ def add_parser(subparsers) -> None:
         help="replace held-out returns over another number of episodes",
     )
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
-    parser.set_defaults(handler=run)
 
 
 def run(args: argparse.Namespace) -> int:

@@ -11,16 +11,16 @@ from ..run.outputs import VIDEO_FOLDER, check_output, writing
 from ..run.render import Rendering, render_run
 from .common import folder_path, frame_size, non_negative_int, positive_float, positive_int
 
+HELP = "render policies of a run folder as videos"
+DESCRIPTION = (
+    "Render policies of RUN_DIR as videos in OUT, with OUT/index.json (policy, "
+    "returns, file). Each episode is the one the evaluation engine runs for --seed, so its "
+    "returns equal omopso-rl evaluate's. Headless: needs OpenGL through Mesa "
+    "(MUJOCO_GL=egl, the default, or osmesa; see docs/render.md)."
+)
 
-def add_parser(subparsers) -> None:
-    parser = subparsers.add_parser(
-        "render",
-        help="render policies of a run folder as videos",
-        description="Render policies of RUN_DIR as videos in OUT, with OUT/index.json (policy, "
-        "returns, file). Each episode is the one the evaluation engine runs for --seed, so its "
-        "returns equal omopso-rl evaluate's. Headless: needs OpenGL through Mesa "
-        "(MUJOCO_GL=egl, the default, or osmesa; see docs/render.md).",
-    )
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "run_dir", type=folder_path, metavar="RUN_DIR", help="a folder written by omopso-rl run"
     )
@@ -62,7 +62,6 @@ def add_parser(subparsers) -> None:
         action="store_true",
         help="replace an existing video folder (only a folder this command wrote)",
     )
-    parser.set_defaults(handler=run)
 
 
 def run(args: argparse.Namespace) -> int:

@@ -10,16 +10,16 @@ from ..report import build_report
 from ..run.outputs import REPORT_FOLDER, check_output, writing
 from .common import folder_path, positive_int
 
+HELP = "indicators, Table 1, ranks and tests, figures and index.html of a study"
+DESCRIPTION = (
+    "Read every complete run folder under RESULTS_DIR and write the reference "
+    "fronts, indicators.csv, the paper's Table 1 (Markdown, LaTeX, CSV), average ranks, "
+    "Friedman and Nemenyi tests, figures (PNG and SVG), summary.json and index.html "
+    "(see docs/report.md). Corrupt run folders are skipped with a warning."
+)
 
-def add_parser(subparsers) -> None:
-    parser = subparsers.add_parser(
-        "report",
-        help="indicators, Table 1, ranks and tests, figures and index.html of a study",
-        description="Read every complete run folder under RESULTS_DIR and write the reference "
-        "fronts, indicators.csv, the paper's Table 1 (Markdown, LaTeX, CSV), average ranks, "
-        "Friedman and Nemenyi tests, figures (PNG and SVG), summary.json and index.html "
-        "(see docs/report.md). Corrupt run folders are skipped with a warning.",
-    )
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "results_dir", type=folder_path, metavar="RESULTS_DIR", help="a study's output folder"
     )
@@ -82,7 +82,6 @@ def add_parser(subparsers) -> None:
         action="store_true",
         help="rewrite an existing report folder (only a folder this command wrote)",
     )
-    parser.set_defaults(handler=run)
 
 
 def _command(args: argparse.Namespace) -> list[str]:

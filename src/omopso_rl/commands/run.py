@@ -24,13 +24,14 @@ def registry_names() -> dict[str, tuple[list[str], bool]]:
     return {"activation": (list(ACTIVATIONS), False), "engine": (sorted(ENGINES), True)}
 
 
-def add_parser(subparsers) -> None:
-    parser = subparsers.add_parser(
-        "run",
-        help="train a Pareto set of policies on one environment",
-        description="Run one algorithm on one MO-Gymnasium environment (the paper's settings "
-        "are the defaults) and write a run folder (see docs/run-folder.md).",
-    )
+HELP = "train a Pareto set of policies on one environment"
+DESCRIPTION = (
+    "Run one algorithm on one MO-Gymnasium environment (the paper's settings "
+    "are the defaults) and write a run folder (see docs/run-folder.md)."
+)
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--env",
         default="mo-swimmer-v5",
@@ -62,7 +63,6 @@ def add_parser(subparsers) -> None:
         "--force", action="store_true", help="replace an existing run folder (only a run folder)"
     )
     parser.add_argument("--quiet", action="store_true", help="no progress display")
-    parser.set_defaults(handler=run)
 
 
 def run(args: argparse.Namespace) -> int:

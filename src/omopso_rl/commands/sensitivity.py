@@ -12,16 +12,16 @@ from ..run.outputs import SENSITIVITY_FOLDER, check_output
 from ..sensitivity import load, run_sensitivity
 from .common import positive_int, report_failures
 
+HELP = "sensitivity analysis of an algorithm's hyper-parameters (resumable)"
+DESCRIPTION = (
+    "Run every (design point, replicate, problem, algorithm) job of "
+    "SENSITIVITY.toml that has no run folder under --out yet, then analyse them with SALib "
+    "(Morris or Sobol): sensitivity.csv, figures, summary.json and index.html in --out. "
+    "The same command resumes a stopped analysis."
+)
 
-def add_parser(subparsers) -> None:
-    parser = subparsers.add_parser(
-        "sensitivity",
-        help="sensitivity analysis of an algorithm's hyper-parameters (resumable)",
-        description="Run every (design point, replicate, problem, algorithm) job of "
-        "SENSITIVITY.toml that has no run folder under --out yet, then analyse them with SALib "
-        "(Morris or Sobol): sensitivity.csv, figures, summary.json and index.html in --out. "
-        "The same command resumes a stopped analysis.",
-    )
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("sensitivity_file", metavar="SENSITIVITY.toml", help="the file")
     parser.add_argument("--out", required=True, help="the analysis folder")
     parser.add_argument(
@@ -34,7 +34,6 @@ def add_parser(subparsers) -> None:
         "--address", help="address of an existing Ray cluster (with --executor ray)"
     )
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
-    parser.set_defaults(handler=run)
 
 
 def run(args: argparse.Namespace) -> int:

@@ -10,16 +10,16 @@ from ..analysis.summary import read_table, summarise
 from ..run.outputs import STATS_JSON, check_output, write_text_atomic
 from .common import open_unit_float
 
+HELP = "average ranks, Friedman, Nemenyi and rank-sum tests of a long-form table"
+DESCRIPTION = (
+    "Read a CSV with columns env, algorithm, trial, indicator, value (indicator: "
+    "hv, igd_plus or gd_plus; with a generation column, as in a report's indicators.csv, "
+    "only each run's last generation counts) and write the statistics as JSON "
+    "(see docs/report.md)."
+)
 
-def add_parser(subparsers) -> None:
-    parser = subparsers.add_parser(
-        "stats",
-        help="average ranks, Friedman, Nemenyi and rank-sum tests of a long-form table",
-        description="Read a CSV with columns env, algorithm, trial, indicator, value (indicator: "
-        "hv, igd_plus or gd_plus; with a generation column, as in a report's indicators.csv, "
-        "only each run's last generation counts) and write the statistics as JSON "
-        "(see docs/report.md).",
-    )
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("table", metavar="TABLE.csv", help="long-form table of indicator values")
     parser.add_argument("--out", default=None, help="JSON file to write (default: print it)")
     parser.add_argument(
@@ -40,7 +40,6 @@ def add_parser(subparsers) -> None:
         "(a registered name, package.module:function or an installed package's name; default: "
         "omopso, else the first algorithm in the table's order, said in a warning)",
     )
-    parser.set_defaults(handler=run)
 
 
 def run(args: argparse.Namespace) -> int:

@@ -29,15 +29,16 @@ def _names(text: str) -> list[str]:
 OVERRIDES = [setting for setting in SETTINGS.values() if setting.study_option]
 
 
-def add_parser(subparsers) -> None:
-    parser = subparsers.add_parser(
-        "study",
-        help="run a whole comparison study (resumable)",
-        description="Run every (environment, algorithm, trial) job of STUDY.toml that has no "
-        "run folder under --out yet; the same command resumes a stopped study. Options "
-        "override the file; without them the file's settings hold (docs/study.md gives their "
-        "defaults). One process at a time per folder: a second one is refused.",
-    )
+HELP = "run a whole comparison study (resumable)"
+DESCRIPTION = (
+    "Run every (environment, algorithm, trial) job of STUDY.toml that has no "
+    "run folder under --out yet; the same command resumes a stopped study. Options "
+    "override the file; without them the file's settings hold (docs/study.md gives their "
+    "defaults). One process at a time per folder: a second one is refused."
+)
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("study_file", metavar="STUDY.toml", help="the study file")
     parser.add_argument("--out", required=True, help="the study folder (required)")
     parser.add_argument(
@@ -84,7 +85,6 @@ def add_parser(subparsers) -> None:
         "made with the same package versions), instead of running them again; may be repeated",
     )
     parser.add_argument("--quiet", action="store_true", help="no progress display")
-    parser.set_defaults(handler=run)
 
 
 def run(args: argparse.Namespace) -> int:

@@ -112,6 +112,37 @@ def _single_thread_environment() -> None:
         os.environ.setdefault(name, "1")
 
 
+class Jobs:
+    """The jobs of one :meth:`Executor.map_unordered` call: those waiting (``queue``, each
+    ``(token, item)``, the token its place in ``items``), those running (``running``: a
+    handle of the executor's -> ``(token, item)``), and the caller's hooks."""
+
+    def __init__(self, items: Iterable[Any], started=None, progress=None, lost=None) -> None:
+        self.queue = deque(enumerate(items))
+        self.running: dict = {}
+        self._items: dict[int, Any] = {}  # token -> item, of the running jobs
+        self.started, self.progress, self.lost = started, progress, lost
+
+    def start(self, handle: Any, token: int, item: Any) -> None:
+        """Job ``token`` is running now, as ``handle``."""
+        self.running[handle] = (token, item)
+        self._items[token] = item
+        if self.started is not None:
+            self.started(item)
+
+    def end(self, handle: Any) -> tuple[int, Any]:
+        """Job ``handle`` is no longer running: its ``(token, item)``."""
+        token, item = self.running.pop(handle)
+        self._items.pop(token, None)
+        return token, item
+
+    def report(self, reports: list[tuple[int, Any]]) -> None:
+        """Hand each ``(token, payload)`` report of a running job to ``progress``."""
+        for token, payload in reports:
+            if self.progress is not None and token in self._items:
+                self.progress(self._items[token], payload)
+
+
 class Executor(ABC):
     """What runs a folder's jobs: :meth:`map_unordered` yields each job's result as it
     finishes, ``workers`` at a time; :meth:`close` stops what still runs. A running job's
@@ -120,7 +151,6 @@ class Executor(ABC):
     name: str
     workers: int
 
-    @abstractmethod
     def map_unordered(
         self,
         function: Callable[[Any], Any],
@@ -129,7 +159,17 @@ class Executor(ABC):
         progress=None,
         lost=None,
     ) -> Iterator[tuple[Any, Any]]:
-        """Yield ``(item, function(item) or JobFailure)`` as jobs finish."""
+        """Yield ``(item, function(item) or JobFailure)`` as jobs finish, ``workers`` at a time.
+
+        ``started(item)`` is called when a job is handed to a worker, ``progress(item,
+        payload)`` for each report of a running job, and ``lost(item, losses)`` when a job was
+        lost with a worker and will be run again.
+        """
+        yield from self._run(function, Jobs(items, started, progress, lost))
+
+    @abstractmethod
+    def _run(self, function: Callable[[Any], Any], jobs: Jobs) -> Iterator[tuple[Any, Any]]:
+        """Run ``jobs`` (:meth:`map_unordered`)."""
 
     @abstractmethod
     def close(self) -> None:
@@ -138,11 +178,6 @@ class Executor(ABC):
     def _reports(self) -> list[tuple[int, Any]]:
         """The ``(token, payload)`` reports of running jobs that arrived since the last call."""
         return []
-
-    def _drain(self, progress, items: dict) -> None:
-        for token, payload in self._reports():
-            if progress is not None and token in items:
-                progress(items[token], payload)
 
     def __enter__(self) -> Executor:
         return self
@@ -191,24 +226,9 @@ class LocalExecutor(Executor):
             pass
         return reports
 
-    def map_unordered(
-        self,
-        function: Callable[[Any], Any],
-        items: Iterable[Any],
-        started=None,
-        progress=None,
-        lost=None,
-    ) -> Iterator[tuple[Any, Any]]:
-        """Yield ``(item, function(item) or JobFailure)`` as jobs finish, ``workers`` at a time.
-
-        ``started(item)`` is called when a job is handed to a worker, ``progress(item,
-        payload)`` for each report of a running job, and ``lost(item, losses)`` when a job was
-        lost with a worker and will be run again.
-        """
-        queue = deque(enumerate(items))
+    def _run(self, function: Callable[[Any], Any], jobs: Jobs) -> Iterator[tuple[Any, Any]]:
+        queue, running = jobs.queue, jobs.running  # running: future -> (token, item)
         losses: dict[int, int] = {}
-        running: dict = {}  # future -> (token, item)
-        by_token: dict[int, Any] = {}
         alone = False  # a job lost twice runs with no other
         pool = self._pool or self._start()
         while queue or running:
@@ -227,44 +247,25 @@ class LocalExecutor(Executor):
                     refused = True
                     break
                 queue.popleft()
-                running[future] = (token, item)
-                by_token[token] = item
-                if started is not None:
-                    started(item)
+                jobs.start(future, token, item)
             done: set[Future] = set()
             if not refused:
                 done, _ = wait(running, timeout=POLL_SECONDS, return_when=FIRST_COMPLETED)
-            self._drain(progress, by_token)
+            jobs.report(self._reports())  # always: a full pipe would block the workers
             broken: list[tuple[int, Any]] = []
-            for future in done:
-                token, item = running.pop(future)
-                try:
-                    outcome = future.result()
-                except BrokenProcessPool:
-                    broken.append((token, item))
-                    continue
-                by_token.pop(token, None)
+            for item, outcome in _collect(jobs, done, broken):
                 alone = False
                 yield item, outcome
             if not broken and not refused:
                 continue
             # A dead worker breaks the pool: every job still running in it is lost as well.
-            for future, (token, item) in list(running.items()):
-                try:
-                    outcome = future.result()
-                except BrokenProcessPool:
-                    broken.append((token, item))
-                    continue
-                by_token.pop(token, None)
-                yield item, outcome
-            running.clear()
+            yield from _collect(jobs, list(running), broken)
             alone = False
             self.close()
             pool = self._start()
             again = []
             for token, item in sorted(broken, key=lambda pair: pair[0]):
                 losses[token] = losses.get(token, 0) + 1
-                by_token.pop(token, None)
                 if losses[token] > self.max_retries:
                     yield (
                         item,
@@ -275,8 +276,8 @@ class LocalExecutor(Executor):
                     )
                     continue
                 again.append((token, item))
-                if lost is not None:
-                    lost(item, losses[token])
+                if jobs.lost is not None:
+                    jobs.lost(item, losses[token])
             queue.extendleft(reversed(again))
 
     def close(self) -> None:
@@ -296,6 +297,19 @@ class LocalExecutor(Executor):
                 process.kill()
         if events is not None:
             events.close()
+
+
+def _collect(jobs: Jobs, futures: Iterable[Future], broken: list) -> Iterator[tuple[Any, Any]]:
+    """The ``(item, outcome)`` of each of ``futures`` (done), which end; a job lost with a
+    broken pool is appended to ``broken`` as ``(token, item)`` instead."""
+    for future in futures:
+        token, item = jobs.end(future)
+        try:
+            outcome = future.result()
+        except BrokenProcessPool:
+            broken.append((token, item))
+            continue
+        yield item, outcome
 
 
 def _ray():
@@ -388,34 +402,21 @@ class RayExecutor(Executor):
         except Exception:  # nothing, or the queue's actor is gone: progress is best effort
             return []
 
-    def map_unordered(
-        self,
-        function: Callable[[Any], Any],
-        items: Iterable[Any],
-        started=None,
-        progress=None,
-        lost=None,
-    ) -> Iterator[tuple[Any, Any]]:
-        """As :meth:`LocalExecutor.map_unordered`, the jobs being Ray tasks (Ray retries lost
-        ones itself, so ``lost`` is never called)."""
+    def _run(self, function: Callable[[Any], Any], jobs: Jobs) -> Iterator[tuple[Any, Any]]:
+        """The jobs as Ray tasks (Ray retries lost ones itself, so ``lost`` is never called)."""
         ray = self.ray
-        queue = deque(enumerate(items))
-        running = self._refs
-        by_token: dict[int, Any] = {}
-        sink = self._sink() if progress is not None else None
+        queue, running = jobs.queue, jobs.running  # running: object ref -> (token, item)
+        self._refs = running  # what close() cancels
+        sink = self._sink() if jobs.progress is not None else None
         while queue or running:
             while queue and len(running) < self.workers:
                 token, item = queue.popleft()
-                running[self._task.remote(function, item, token, sink)] = (token, item)
-                by_token[token] = item
-                if started is not None:
-                    started(item)
+                jobs.start(self._task.remote(function, item, token, sink), token, item)
             done, _ = ray.wait(list(running), num_returns=1, timeout=POLL_SECONDS)
-            if progress is not None:
-                self._drain(progress, by_token)
+            if jobs.progress is not None:
+                jobs.report(self._reports())
             for ref in done:
-                token, item = running.pop(ref)
-                by_token.pop(token, None)
+                token, item = jobs.end(ref)
                 try:
                     result = ray.get(ref)
                 except Exception as error:  # the task's worker died more than max_retries times
