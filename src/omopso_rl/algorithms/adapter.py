@@ -72,6 +72,12 @@ class SearchResult:
     def n_var(self) -> int:
         return int(self.weights.shape[1])
 
+    @property
+    def has_episodes(self) -> bool:
+        """Whether ``front`` holds returns of policies on episodes; else a test problem's
+        minimised objectives of decision vectors (no policies, no episodes)."""
+        return self.policy is not None
+
 
 class Adapter(Protocol):
     """A foreign algorithm's module (registered in ``algorithms/registry.py``)."""

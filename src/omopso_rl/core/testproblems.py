@@ -93,6 +93,23 @@ class TestProblem(Problem):
         """Evaluations so far (episodes, steps and diverged episodes are always 0)."""
         return {"evaluations": self.n_evaluations, "episodes": 0, "steps": 0, "diverged": 0}
 
+    # A run's loop asks every problem the same (omopso_rl.run.runner.search); with no
+    # episodes and no policies, F and X are the answer themselves.
+    def end_generation(self) -> None:
+        """Nothing to merge: no observation filter."""
+
+    def returns_of(self, F: np.ndarray, X: np.ndarray) -> np.ndarray:
+        """The objectives ``F`` of members ``X``, as they are."""
+        return F
+
+    def policies_of(self, F: np.ndarray, X: np.ndarray) -> np.ndarray:
+        """The decision vectors ``X`` of members with objectives ``F``, as they are."""
+        return X
+
+    def saved_settings(self) -> None:
+        """No evaluation settings: nothing is evaluated again."""
+        return None
+
     def pareto_front(self, n_points: int = 200) -> np.ndarray:
         """pymoo's true Pareto front (minimised objectives)."""
         return np.asarray(self.inner.pareto_front(n_points), dtype=float)

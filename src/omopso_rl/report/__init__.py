@@ -48,8 +48,7 @@ from ..core.opengl import check_opengl
 from ..jobs.locks import sibling_lock
 from ..run.outputs import REPORT_FOLDER, building, check_output, remove_leftovers, writing
 from ..run.render import Rendering, check_video_writer
-from .compute import ReportNumbers, compute
-from .figures import best_trial_fronts
+from .compute import ReportNumbers, best_trial_fronts, compute
 from .files import write_files
 from .index_page import write_index
 from .indicator_values import (

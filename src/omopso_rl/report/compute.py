@@ -23,7 +23,6 @@ from ..analysis.summary import Observation, summarise
 from ..core.errors import UserError
 from . import utility_table as utility
 from .budget import budget_fractions, round_points, run_costs
-from .figures import BAND, CENTRE, FRONT_SOURCE, best_trial_fronts
 from .format import returns_decimals
 from .indicator_values import (
     environment_bounds,
@@ -38,6 +37,31 @@ from .indicator_values import (
 from .loading import RunResult, StudyRuns, Warn, safe_name
 
 Key = tuple[str, str, str]  # (env, algorithm, trial)
+# What the figures show (their notes on the page say so too).
+FRONT_SOURCE = "best trial (highest final HV) of each algorithm"
+CENTRE = "median across trials"
+BAND = "interquartile range across trials (25th to 75th percentile)"
+
+
+def best_trial_fronts(
+    runs: list[RunResult],
+    observations: list[Observation],
+    finals: dict[tuple, np.ndarray] | None = None,
+) -> dict:
+    """env -> algorithm -> (trial, final set) of the trial with the highest final HV.
+
+    ``finals`` maps (env, algorithm, trial) to the final set shown (default: training fronts).
+    """
+    final_hv = {(o.env, o.algorithm, o.trial): o.value for o in observations if o.indicator == "hv"}
+    best: dict[str, dict[str, tuple[str, np.ndarray, float]]] = {}
+    for run in runs:
+        key = (run.env, run.algorithm, run.trial)
+        hv = final_hv.get(key, -np.inf)
+        front = run.final_front if finals is None else finals[key]
+        current = best.setdefault(run.env, {}).get(run.algorithm)
+        if current is None or hv > current[2]:
+            best[run.env][run.algorithm] = (run.trial, front, hv)
+    return {env: {a: (t, f) for a, (t, f, _) in per.items()} for env, per in best.items()}
 
 
 @dataclass(frozen=True)

@@ -1,10 +1,17 @@
-"""The report's figures: fronts (Fig. 1), indicator evolution (Fig. 2), CD diagrams (Fig. 3)."""
+"""The report's figures, listed once (:data:`REPORT_FIGURES`): fronts (Fig. 1), indicator
+evolution (Fig. 2), CD diagrams (Fig. 3).
+
+Each :class:`ReportFigure` draws its panels from the report's numbers into ``figures/``
+(:func:`draw_figures`, which :mod:`omopso_rl.report.files` calls; the stems go into
+``summary.json``'s ``figures`` under the figure's key) and gives the page its heading and
+the captions of its panels (:mod:`omopso_rl.report.index_page`).
+"""
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
-
-import numpy as np
 
 from ..analysis.indicators import INDICATOR_LABELS
 from ..analysis.plots import (
@@ -12,86 +19,107 @@ from ..analysis.plots import (
     plot_fronts_overlay,
     plot_indicator_evolution,
 )
-from ..analysis.summary import Observation, order_algorithms
-from .loading import RunResult, safe_name
-
-FRONT_SOURCE = "best trial (highest final HV) of each algorithm"
-CENTRE = "median across trials"
-BAND = "interquartile range across trials (25th to 75th percentile)"
+from ..analysis.summary import order_algorithms
+from .compute import ReportNumbers
+from .loading import safe_name
 
 
-def best_trial_fronts(
-    runs: list[RunResult],
-    observations: list[Observation],
-    finals: dict[tuple, np.ndarray] | None = None,
-) -> dict:
-    """env -> algorithm -> (trial, final set) of the trial with the highest final HV.
-
-    ``finals`` maps (env, algorithm, trial) to the final set shown (default: training fronts).
-    """
-    final_hv = {(o.env, o.algorithm, o.trial): o.value for o in observations if o.indicator == "hv"}
-    best: dict[str, dict[str, tuple[str, np.ndarray, float]]] = {}
-    for run in runs:
-        key = (run.env, run.algorithm, run.trial)
-        hv = final_hv.get(key, -np.inf)
-        front = run.final_front if finals is None else finals[key]
-        current = best.setdefault(run.env, {}).get(run.algorithm)
-        if current is None or hv > current[2]:
-            best[run.env][run.algorithm] = (run.trial, front, hv)
-    return {env: {a: (t, f) for a, (t, f, _) in per.items()} for env, per in best.items()}
-
-
-def draw_figures(
-    out_dir: Path,
-    summary: dict,
-    runs: list[RunResult],
-    observations: list[Observation],
-    references: dict[str, np.ndarray],
-    objective_names: dict[str, list[str]],
-    curves: dict,
-    x_axis: str,
-    finals: dict[tuple, np.ndarray] | None = None,
-) -> dict:
-    """Draw every figure; returns {"fronts": {env: stem}, "evolution": {...}, "cd": {...}}."""
-    figures_dir = out_dir / "figures"
-    written: dict[str, dict[str, str]] = {"fronts": {}, "evolution": {}, "cd": {}}
-    best = best_trial_fronts(runs, observations, finals)
-    for env in summary["environments"]:
-        per_algorithm = best.get(env, {})
+def _fronts(n: ReportNumbers, folder: Path) -> dict[str, Path]:
+    """Each environment's final sets of the best trials over the reference front."""
+    stems = {}
+    for env in n.summary["environments"]:
+        per_algorithm = n.best.get(env, {})
         fronts = {
-            a: per_algorithm[a][1] for a in order_algorithms(per_algorithm, summary["algorithms"])
+            a: per_algorithm[a][1] for a in order_algorithms(per_algorithm, n.summary["algorithms"])
         }
-        stem = figures_dir / f"fronts_{safe_name(env)}"
+        stems[env] = stem = folder / f"fronts_{safe_name(env)}"
         plot_fronts_overlay(
             fronts,
-            objective_names[env],
+            n.objective_names[env],
             stem,
-            title=f"{env}: final fronts ({summary.get('returns', 'training')} returns), "
+            title=f"{env}: final fronts ({n.summary.get('returns', 'training')} returns), "
             "best trial by HV",
-            reference_front=references[env],
+            reference_front=n.references[env],
         )
-        written["fronts"][env] = str(stem.relative_to(out_dir))
+    return stems
+
+
+def _evolution(n: ReportNumbers, folder: Path) -> dict[str, Path]:
+    """Each environment's indicators over the generations: median and interquartile band."""
+    stems = {}
+    for env in n.summary["environments"]:
         panels = {}
-        for indicator in summary["indicators"]:
-            per = curves.get(indicator, {}).get(env, {})
+        for indicator in n.summary["indicators"]:
+            per = n.curves.get(indicator, {}).get(env, {})
             panels[indicator] = {
                 a: (per[a]["x"], per[a]["median"], per[a]["q1"], per[a]["q3"])
-                for a in order_algorithms(per, summary["algorithms"])
+                for a in order_algorithms(per, n.summary["algorithms"])
             }
-        stem = figures_dir / f"evolution_{safe_name(env)}"
-        plot_indicator_evolution(panels, stem, xlabel=x_axis, title=f"{env} (training returns)")
-        written["evolution"][env] = str(stem.relative_to(out_dir))
-    for name in [*summary["indicators"], "overall"]:
-        analysis = summary[name]
+        stems[env] = stem = folder / f"evolution_{safe_name(env)}"
+        plot_indicator_evolution(panels, stem, xlabel=n.x_axis, title=f"{env} (training returns)")
+    return stems
+
+
+def _critical_differences(n: ReportNumbers, folder: Path) -> dict[str, Path]:
+    """Each indicator's (and the pooled) average ranks with the Nemenyi critical difference."""
+    stems = {}
+    for name in [*n.summary["indicators"], "overall"]:
+        analysis = n.summary[name]
         if not analysis["average_ranks"]:
             continue
-        label = INDICATOR_LABELS.get(name, "Overall")
-        stem = figures_dir / f"cd_{name}"
+        stems[name] = stem = folder / f"cd_{name}"
         plot_critical_difference(
             analysis["average_ranks"],
             analysis["critical_difference"],
             stem,
-            title=f"{label} ({analysis['n_blocks']} blocks)",
+            title=f"{indicator_label(name)} ({analysis['n_blocks']} blocks)",
         )
-        written["cd"][name] = str(stem.relative_to(out_dir))
-    return written
+    return stems
+
+
+def indicator_label(name: str) -> str:
+    """An indicator's label, or ``Overall`` for the pooled ranks."""
+    return INDICATOR_LABELS.get(name, "Overall")
+
+
+@dataclass(frozen=True)
+class ReportFigure:
+    """One figure of the report: its key (in ``summary.json``'s ``figures``), its number and
+    title on the page, how its panels are drawn (name -> stem, without suffix) and captioned,
+    and whether they span the page."""
+
+    key: str
+    number: int
+    title: str
+    draw: Callable[[ReportNumbers, Path], dict[str, Path]]
+    caption: Callable[[str], str] = str
+    wide: bool = False
+
+    @property
+    def heading(self) -> str:
+        return f"Figure {self.number}. {self.title}"
+
+
+REPORT_FIGURES = (
+    ReportFigure("fronts", 1, "Pareto fronts", _fronts),
+    ReportFigure("evolution", 2, "Evolution of the indicators", _evolution, wide=True),
+    ReportFigure(
+        "cd",
+        3,
+        "Ranks, Friedman test and critical differences",
+        _critical_differences,
+        caption=indicator_label,
+    ),
+)
+FIGURES = {f.key: f for f in REPORT_FIGURES}
+
+
+def draw_figures(out_dir: Path, numbers: ReportNumbers) -> dict[str, dict[str, str]]:
+    """Draw every figure into ``out_dir/figures``: {key: {panel: stem relative to out_dir}}."""
+    return {
+        f.key: {
+            name: str(stem.relative_to(out_dir))
+            for name, stem in f.draw(numbers, out_dir / "figures").items()
+        }
+        for f in REPORT_FIGURES
+    }

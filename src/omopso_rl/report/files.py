@@ -104,17 +104,7 @@ def write_files(
     n = numbers
     _write_tables(out_dir, n)
     summary = {**n.summary, "utility": n.utility}
-    figures = draw_figures(
-        out_dir,
-        summary,
-        n.runs,
-        n.observations,
-        n.references,
-        n.objective_names,
-        n.curves,
-        n.x_axis,
-        n.finals,
-    )
+    figures = draw_figures(out_dir, n)
     rendered = {}
     if video_rendering:
         rendered = render_videos(

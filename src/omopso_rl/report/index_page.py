@@ -7,10 +7,10 @@ import json
 from pathlib import Path
 
 from ..algorithms.names import display_name
-from ..analysis.indicators import INDICATOR_LABELS
 from . import legend
 from .budget import ROUNDS_FILE
-from .figures import BAND, CENTRE, FRONT_SOURCE
+from .compute import BAND, CENTRE, FRONT_SOURCE
+from .figures import FIGURES
 from .interactive import PLAYER_SCRIPT, PLOTLY_JS, caption, clip_note
 from .loading import safe_name
 from .provenance import BUDGETS_FILE, PROVENANCE_FILE, provenance_html
@@ -105,6 +105,20 @@ def _efficiency_html(summary: dict) -> list[str]:
     return parts
 
 
+def _heading(key: str) -> str:
+    return f"<h2>{html.escape(FIGURES[key].heading)}</h2>"
+
+
+def _panel(key: str, name: str, stem: str) -> str:
+    report_figure = FIGURES[key]
+    return figure(stem, report_figure.caption(name), wide=report_figure.wide)
+
+
+def _panels(key: str, figures: dict) -> list[str]:
+    """The panels of figure ``key`` (``figures``: :func:`~omopso_rl.report.figures.draw_figures`)."""
+    return [_panel(key, name, stem) for name, stem in figures[key].items()]
+
+
 def _study_name(provenance: dict | None, summary: dict) -> str:
     name = ((provenance or {}).get("study") or {}).get("name")
     return name or Path(summary["results_dir"]).name
@@ -162,7 +176,7 @@ def write_index(
             for s in skipped
         )
         parts.append(note(f"{len(skipped)} run folder(s) skipped:") + f"<ul>{items}</ul>")
-    parts.append("<h2>Figure 1. Pareto fronts</h2>")
+    parts.append(_heading("fronts"))
     has_videos = bool(summary.get("videos"))
     parts.append(
         note(
@@ -185,8 +199,8 @@ def write_index(
         parts.append(f"<h3>{html.escape(env)}</h3>")
         parts.append(interactive.get(env, ""))
         parts.append(_videos_html(env, summary))
-        parts.append(figure(stem, env))
-    parts.append("<h2>Figure 2. Evolution of the indicators</h2>")
+        parts.append(_panel("fronts", env, stem))
+    parts.append(_heading("evolution"))
     if summary.get("hv_normalisation", {}).get("method") == "bounds":
         hv_text = (
             "HV normalised per environment to the best and worst values of the final fronts, "
@@ -202,7 +216,7 @@ def write_index(
             "the final fronts on training returns (lower is better)."
         )
     )
-    parts += [figure(stem, env, wide=True) for env, stem in figures["evolution"].items()]
+    parts += _panels("evolution", figures)
     parts += _efficiency_html(summary)
     parts.append("<h2>Table 1. Final indicators</h2>")
     parts.append(
@@ -228,7 +242,7 @@ def write_index(
         parts.append(note(f"No {reference} runs: no arrows."))
     parts.append(scroll(table_html(summary)))
     parts.append(legend.tests_html(summary))
-    parts.append("<h2>Figure 3. Ranks, Friedman test and critical differences</h2>")
+    parts.append(_heading("cd"))
     parts.append(
         note(
             "Average rank over environments (1 = best) on the per-environment means; Overall "
@@ -241,9 +255,7 @@ def write_index(
         )
     )
     parts.append(scroll(ranks_html(summary)))
-    parts += [
-        figure(stem, INDICATOR_LABELS.get(name, "Overall")) for name, stem in figures["cd"].items()
-    ]
+    parts += _panels("cd", figures)
     parts.append(utility_html(summary))
     links = [
         "summary.json",

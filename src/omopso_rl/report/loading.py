@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from ..core.errors import UserError
-from ..core.testproblems import is_test_problem, maximised
+from ..core.testproblems import maximised
 from ..jobs.service import UnknownFormat, stored_identity
 from ..run.folder import broken_links, find_runs, load_run, settings_conflict
 
@@ -89,9 +89,8 @@ def _run_result(record) -> RunResult:
 
     evaluations = column("evaluations")
     held_out = record.config.get("held_out") or {}
-    deterministic = is_test_problem(record.config["env_id"])
     held_out_returns = record.held_out
-    if deterministic and held_out_returns is None:  # no episodes: nothing to draw again
+    if not record.has_episodes and held_out_returns is None:  # no episodes: nothing to draw again
         held_out_returns = maximised(record.front, record.config)
     return RunResult(
         env=record.config["env_id"],
@@ -108,7 +107,7 @@ def _run_result(record) -> RunResult:
         steps=column("steps"),
         trial_seed=(record.config.get("paired") or {}).get("trial_seed"),
         wall_time=column("wall_time_s"),
-        deterministic=deterministic,
+        deterministic=not record.has_episodes,
     )
 
 

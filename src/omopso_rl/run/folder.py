@@ -76,6 +76,12 @@ class RunRecord:
     def trial(self) -> int | None:
         return self.config.get("trial")
 
+    @property
+    def has_episodes(self) -> bool:
+        """Whether its front holds returns of policies on episodes (not a test problem's
+        minimised objectives of decision vectors)."""
+        return self.config.get("objective_sense") != "minimise"
+
     def evaluation_settings(
         self,
         episodes: int,

@@ -91,7 +91,9 @@ class RunSpec(RunDefinition):
         """Every check a run makes before its first evaluation, made now (one line each),
         and whether it fits in memory (:meth:`check_resources`)."""
         self.check()
-        if is_test_problem(self.env_id):  # no environment, no network, no episodes
+        # Checked by name: no problem is built before the run (building one makes its
+        # environment); a test problem has no environment, no network, no episodes.
+        if is_test_problem(self.env_id):
             if lookup(self.algorithm).trains_on_its_own:
                 raise UserError(
                     f"{self.algorithm} trains on environments; a test problem needs a pymoo "
@@ -150,6 +152,8 @@ def context_of(spec: RunSpec, progress: Progress | None = None) -> RunContext:
     """What the run layer decides for the search of ``spec``: the engine's settings, the seed
     of its evaluation calls (the trial seed's in a paired study) and the trial's population."""
     evaluation = None
+    # The one place a run decides its kind: the problem is made from what this returns
+    # (build_problem), and everything after asks the problem or the result.
     if not is_test_problem(spec.env_id):
         evaluation = EvaluationSettings.of(spec, spec.env_id, workers=spec.workers)
     shared = None
@@ -208,18 +212,15 @@ def search(spec: RunSpec, entry: Entry, context: RunContext) -> SearchResult:
     F = X = trained = np.empty((0, 0))
     # With a policy set-up (docs/algorithm.md) the front is in the environment's own units
     # (no alive-bonus shift) and each policy keeps the filter's statistics it was evaluated
-    # under; with the paper's, both are the algorithm's own F and X.
-    morl = problem if isinstance(problem, MORLProblem) else None
+    # under; with the paper's (and on a test problem), both are the algorithm's own F and X.
     while True:
         with _failing(entry, own, f"generation {generation}"):
             if not algorithm.has_next():
                 break
             algorithm.next()
         trained, X = _result_of(entry, algorithm.opt, generation, problem.n_obj)
-        F = trained
-        if morl is not None:
-            morl.end_generation()
-            F = morl.returns_of(trained, X)
+        problem.end_generation()
+        F = problem.returns_of(trained, X)
         keep = non_dominated_mask(F)
         F, X, trained = F[keep], X[keep], trained[keep]
         counts = problem.counts()
@@ -238,8 +239,7 @@ def search(spec: RunSpec, entry: Entry, context: RunContext) -> SearchResult:
         if context.progress is not None:
             context.progress(row)
         generation += 1
-    if morl is not None:
-        X = morl.policies_of(trained, X)
+    X = problem.policies_of(trained, X)
     return SearchResult(
         objective_names=problem.objective_names,
         front=sign * F,
@@ -248,7 +248,7 @@ def search(spec: RunSpec, entry: Entry, context: RunContext) -> SearchResult:
         history={k: np.asarray(v) for k, v in history.items()},
         history_fronts=history_fronts,
         diagnostics=diagnostics,
-        evaluation=None if morl is None else morl.saved_settings(),
+        evaluation=problem.saved_settings(),
         evaluation_calls=problem.n_calls,
         shared_population=shared,
         warnings=run_warnings(problem.counts()),
@@ -291,7 +291,6 @@ def _result_of(entry: Entry, opt, generation: int, n_obj: int) -> tuple[np.ndarr
 def record(spec: RunSpec, result: SearchResult) -> RunRecord:
     """The record of ``spec`` from its search's ``result`` (any algorithm's): config.json
     and, on an environment, the held-out evaluation of the final policies."""
-    minimise = result.policy is None  # a test problem: decision vectors, minimised objectives
     config = {
         # the job's settings (the engine it used), as for every job of a study; policies
         # trained elsewhere have their own architecture, in "policy"
@@ -306,11 +305,11 @@ def record(spec: RunSpec, result: SearchResult) -> RunRecord:
     }
     if spec.trial_seed is not None:
         config["paired"] = pairing_entry(spec, result.shared_population, result.evaluation_calls)
-        if minimise:  # a test problem has no episodes
+        if not result.has_episodes:  # a test problem's: no evaluation calls to avoid
             config["paired"] = {
                 k: config["paired"][k] for k in ("trial_seed", "initial_population")
             }
-    if minimise:  # no policies and no episodes: the settings of either do not apply
+    if not result.has_episodes:  # no policies, no episodes: the settings of either do not apply
         for key in NOT_FOR_TEST_PROBLEMS:
             config.pop(key, None)
         config["objective_sense"] = "minimise"

@@ -126,7 +126,7 @@ def _parameter(source: str, name: str, value) -> Parameter:
 
 def _check_problem(source: str, problem: str) -> int:
     """The number of objectives of ``problem`` (a test problem or an environment id)."""
-    if is_test_problem(problem):
+    if is_test_problem(problem):  # a name checked as the file is read: no problem is built
         return test_problem_objectives(problem)
     try:
         check_env_id(problem)
