@@ -52,6 +52,7 @@ ALGORITHMS: dict[str, tuple[str, dict]] = {
     "agemoea2": ("agemoea2", {}),
     "como-cmaes": ("como-cmaes", {}),
     "cmaes-ws": ("cmaes-ws", {}),
+    "omopso-bb": ("omopso-bb", {}),
 }
 COLUMN = {"classic": "OMOPSO classic", "omopso": "OMOPSO-RL (paper)"}
 CACHE = Path(__file__).parent / ".cache" / "panel_quality"

@@ -46,6 +46,13 @@ def _write_fronts(folder: Path, fronts: dict[str, np.ndarray], names: dict[str, 
             writer.writerows([repr(float(v)) for v in row] for row in front)
 
 
+def _in_folder_order(rows: Iterable[tuple]) -> list[tuple]:
+    """Rows ``(env, algorithm, trial, ...)`` by environment, algorithm and trial, as the run
+    folders sort (the tables and figures follow the study's order, the data files the
+    folders'); rows of one run keep their order."""
+    return sorted(rows, key=lambda row: (row[0], row[1], row[2]))
+
+
 def _write_long(path: Path, header: list[str], rows: Iterable[tuple], tail: tuple = ()) -> None:
     """A long-form indicator file: each row's last column (the value) as ``repr(float)``,
     then ``tail``."""
@@ -74,12 +81,12 @@ def _write_tables(out_dir: Path, numbers: ReportNumbers) -> None:
     _write_long(
         out_dir / "indicators.csv",
         ["env", "algorithm", "trial", "generation", "indicator", "value"],
-        [*n.indicator_rows, *n.generation_utility],
+        [*_in_folder_order(n.indicator_rows), *_in_folder_order(n.generation_utility)],
     )
     _write_long(
         out_dir / "final_indicators.csv",
         ["env", "algorithm", "trial", "indicator", "value", "returns"],
-        [*n.final_rows, *n.utility_rows],
+        [*_in_folder_order(n.final_rows), *_in_folder_order(n.utility_rows)],
         (n.returns,),
     )
     _write_efficiency(out_dir, n.efficiency)
