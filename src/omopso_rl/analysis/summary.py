@@ -44,6 +44,11 @@ Input is a long-form table, one row per (env, algorithm, trial, indicator) with 
   p-value from χ² with k - 1 degrees of freedom. None where it is undefined (fewer than two
   algorithms or blocks, or every block all ties).
 - Nemenyi: CD = q_α · sqrt(k (k + 1) / (6 N)), q_α = studentized_range.ppf(1 - α, k, ∞) / √2.
+- A paired study's blocks are its trials (:mod:`omopso_rl.analysis.trial_blocks`): per
+  indicator the ranks, Friedman and Nemenyi are over environment × trial blocks of run values,
+  each indicator has ``design`` and ``reference_tests`` (the reference's Holm-corrected
+  signed-rank tests, paired by environment and trial), and the pooled ranking is descriptive
+  (``descriptive``: no Friedman test, no CD). The unpaired design above is the paper's.
 """
 
 from __future__ import annotations
@@ -69,6 +74,7 @@ from .rank_tests import (
     signed_rank,
     vargha_delaney_a,
 )
+from .trial_blocks import DESIGN, reference_tests, trial_blocks
 from .winner_tests import winner_tests
 
 __all__ = [  # the pairwise tests are read from here too
@@ -360,12 +366,37 @@ def summarise(
             if len(present) == len(algorithms):
                 block_values.append([env_cells[a]["mean"] for a in algorithms])
                 blocks.append(env)
+        if paired:  # the trials are the blocks
+            values, trial_rows = trial_blocks(by_trial[indicator], algorithms, environments)
+            analysis = rank_analysis(values, algorithms, higher, alpha)
+            tests = reference_tests(
+                by_trial[indicator], reference, algorithms, environments, higher, alpha
+            )
+            summary[indicator] = {
+                "cells": cells,
+                **analysis,
+                "blocks": trial_rows,
+                "design": DESIGN,
+                "reference_tests": tests,
+                "winners": winners,
+            }
+            pooled_values += values.tolist()
+            pooled_sense += [higher] * len(values)
+            pooled_blocks += [[env, trial, indicator] for env, trial in trial_rows]
+            continue
         analysis = rank_analysis(np.array(block_values), algorithms, higher, alpha)
         summary[indicator] = {"cells": cells, **analysis, "blocks": blocks, "winners": winners}
         pooled_values += block_values
         pooled_sense += [higher] * len(block_values)
         pooled_blocks += [[env, indicator] for env in blocks]
     overall = rank_analysis(np.array(pooled_values), algorithms, pooled_sense or True, alpha)
+    if paired:  # one run's indicators are not independent blocks: ranks only
+        overall.update(
+            friedman={"statistic": None, "pvalue": None},
+            critical_difference=None,
+            design=f"{DESIGN} × indicator",
+            descriptive=True,
+        )
     summary["overall"] = {**overall, "blocks": pooled_blocks}
     return json_ready(summary)
 

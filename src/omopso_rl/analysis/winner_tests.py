@@ -136,6 +136,8 @@ def power_notes(summary: dict, labels: Mapping[str, str]) -> list[str]:
     nemenyi: dict[float, list[str]] = {}
     for name in [*summary["indicators"], "overall"]:
         analysis = summary[name]
+        if analysis.get("descriptive"):  # no test is made over it
+            continue
         blocks = analysis["n_blocks"]
         floor = smallest_friedman_p(blocks, k)
         if floor is not None and floor >= alpha:

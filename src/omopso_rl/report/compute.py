@@ -36,6 +36,7 @@ from .indicator_values import (
     sample_efficiency,
 )
 from .loading import RunResult, StudyRuns, Warn, safe_name
+from .worst_runs import worst_runs
 
 Key = tuple[str, str, str]  # (env, algorithm, trial)
 
@@ -66,6 +67,7 @@ class ReportNumbers:
     best: dict  # env -> algorithm -> (trial, final set) of its best trial
     policies: dict  # env -> algorithm -> the row of front.csv behind each point of ``best``
     details: dict  # the summary's other entries: trials, skipped runs, reference fronts, ...
+    worst: list[dict]  # each algorithm's worst run per environment (:mod:`.worst_runs`)
 
 
 def _reference_info(
@@ -198,6 +200,7 @@ def compute(
         env: {a: final_policies(by_key[(env, a, t)], returns) for a, (t, _) in per.items()}
         for env, per in best.items()
     }
+    worst = worst_runs(observations, utility_rows, summary["algorithms"], returns)
     trials: dict[str, dict[str, list[str]]] = {}
     for run in runs:
         trials.setdefault(run.env, {}).setdefault(run.algorithm, []).append(run.trial)
@@ -226,6 +229,7 @@ def compute(
         "run_costs": costs,
         **({"pgmorl_rounds": rounds} if rounds else {}),
         "front_figures": FRONT_SOURCE,
+        "worst_runs": worst,
     }
     return ReportNumbers(
         x_axis=x_axis,
@@ -250,4 +254,5 @@ def compute(
         best=best,
         policies=policies,
         details=details,
+        worst=worst,
     )

@@ -86,12 +86,17 @@ def draw_figures(
         if not analysis["average_ranks"]:
             continue
         label = INDICATOR_LABELS.get(name, "Overall")
+        title = f"{label} ({analysis['n_blocks']} blocks)"
+        if analysis.get("descriptive"):
+            title = f"{label}, descriptive ({analysis['n_blocks']} blocks, not independent: no CD)"
+        elif summary.get("paired"):
+            title = f"{label} ({analysis['n_blocks']} environment × trial blocks)"
         stem = figures_dir / f"cd_{name}"
         plot_critical_difference(
             analysis["average_ranks"],
             analysis["critical_difference"],
             stem,
-            title=f"{label} ({analysis['n_blocks']} blocks)",
+            title=title,
         )
         written["cd"][name] = str(stem.relative_to(out_dir))
     return written

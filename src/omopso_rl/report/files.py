@@ -35,6 +35,7 @@ from .tables import (
     write_table_csv,
 )
 from .videos import render_videos
+from .worst_runs import write_worst_runs
 
 
 def _write_fronts(folder: Path, fronts: dict[str, np.ndarray], names: dict[str, list[str]]) -> None:
@@ -89,6 +90,7 @@ def _write_tables(out_dir: Path, numbers: ReportNumbers) -> None:
     (out_dir / "table.tex").write_text(table_latex(n.summary), encoding="utf-8")
     write_table_csv(n.summary, out_dir / "table.csv")
     utility.write_utility(out_dir, n.utility, n.objective_names)
+    write_worst_runs(out_dir, n.worst)
 
 
 def write_files(

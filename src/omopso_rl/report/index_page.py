@@ -14,10 +14,18 @@ from .figures import BAND, CENTRE, FRONT_SOURCE
 from .interactive import PLAYER_SCRIPT, PLOTLY_JS, caption, clip_note
 from .loading import safe_name
 from .provenance import BUDGETS_FILE, PROVENANCE_FILE, provenance_html
-from .tables import ranks_html, returns_caption, table_html
+from .tables import (
+    design_sentence,
+    ranks_html,
+    reference_tests_html,
+    returns_caption,
+    table_html,
+)
 from .utility_table import FILES as UTILITY_FILES
 from .utility_table import utility_html
 from .webpage import REPORT_CSS, figure, files_list, head, note, scroll, write_page
+from .worst_runs import FILES as WORST_FILES
+from .worst_runs import worst_runs_html
 
 
 def _videos_html(env: str, summary: dict) -> str:
@@ -228,11 +236,22 @@ def write_index(
         parts.append(note(f"No {reference} runs: no arrows."))
     parts.append(scroll(table_html(summary)))
     parts.append(legend.tests_html(summary))
+    parts.append(worst_runs_html(summary.get("worst_runs") or []))
     parts.append("<h2>Figure 3. Ranks, Friedman test and critical differences</h2>")
+    paired = bool(summary.get("paired"))
+    parts.append(
+        note(f"<strong>Design.</strong> {html.escape(design_sentence(summary))}", "returns")
+    )
+    ranked = (
+        "Average rank over the environment × trial blocks (1 = best) on the runs' own values; "
+        "Overall, descriptive, pools them over the indicators. "
+        if paired
+        else "Average rank over environments (1 = best) on the per-environment means; Overall "
+        "pools every environment × indicator block. "
+    )
     parts.append(
         note(
-            "Average rank over environments (1 = best) on the per-environment means; Overall "
-            "pools every environment × indicator block. Friedman χ² with tie correction (a "
+            ranked + "Friedman χ² with tie correction (a "
             "p-value below α says that the algorithms' ranks are not all alike); Nemenyi "
             f"critical difference at α = {alpha}: two algorithms differ where their average "
             "ranks differ by at least the CD. In the diagrams (best at the left), algorithms "
@@ -241,6 +260,17 @@ def write_index(
         )
     )
     parts.append(scroll(ranks_html(summary)))
+    if paired:
+        reference = html.escape(display_name(summary["reference_algorithm"]))
+        parts.append(
+            note(
+                f"{reference} against each other algorithm, per indicator: two-sided Wilcoxon "
+                "signed-rank test over every (environment, trial) pair both have, the p-values "
+                "Holm-corrected over the comparisons; the arrow is the row's side (↑ the row "
+                f"significantly better than {reference}, ↓ worse, ↔ neither)."
+            )
+        )
+        parts.append(scroll(reference_tests_html(summary)))
     parts += [
         figure(stem, INDICATOR_LABELS.get(name, "Overall")) for name, stem in figures["cd"].items()
     ]
@@ -260,6 +290,7 @@ def write_index(
         PROVENANCE_FILE,
         *([BUDGETS_FILE] if provenance and provenance.get("budgets_file") else []),
         *(UTILITY_FILES if summary.get("utility") else ()),
+        *WORST_FILES,
     ]
     links += [
         entry["index"] for per in summary.get("videos", {}).values() for entry in per.values()

@@ -11,6 +11,7 @@ import numpy as np
 
 from ..algorithms.names import display_name
 from ..analysis.indicators import INDICATOR_LABELS
+from ..analysis.summary import ARROWS, FLIPPED
 from . import format as fmt
 from . import legend
 from .legend import test_name
@@ -301,11 +302,37 @@ def table_html(summary: dict) -> str:
     return f"<table><tr><th>Environment</th><th>Algorithm</th>{head}</tr>{''.join(body)}</table>"
 
 
+def design_sentence(summary: dict) -> str:
+    """Which blocks the ranks and their tests use, in one or two sentences."""
+    if not summary.get("paired"):
+        return (
+            "Unpaired design (the paper's): a block is an environment, ranked on the means "
+            "over trials; Overall pools every environment × indicator block."
+        )
+    indicators = summary["indicators"]
+    counts = sorted({summary[i]["n_blocks"] for i in indicators})
+    shown = " or ".join(str(c) for c in counts) or "0"
+    reference = display_name(summary["reference_algorithm"])
+    return (
+        f"Paired design: a block is an environment × trial ({shown} blocks per indicator), "
+        "ranked on the runs' own values; Friedman and the Nemenyi CD are over those blocks, and "
+        f"{reference} is tested against each other algorithm by the Wilcoxon signed-rank test "
+        "paired by (environment, trial), Holm-corrected. Overall pools every environment × "
+        "trial × indicator block and is descriptive only: the indicators of one run are not "
+        "independent blocks, so it has no Friedman test and no CD."
+    )
+
+
+def _overall_label(summary: dict) -> str:
+    return "Overall (descriptive)" if summary.get("overall", {}).get("descriptive") else "Overall"
+
+
 def rank_table(summary: dict) -> tuple[list[str], list[list[str]]]:
     """Average ranks (one row per algorithm), Friedman χ² and p-value, Nemenyi CD and the number
     of blocks, per indicator and pooled: the header and the rows as text."""
     names = [*summary["indicators"], "overall"]
-    header = ["Average rank", *(INDICATOR_LABELS.get(n, "Overall") for n in names)]
+    overall = _overall_label(summary)
+    header = ["Average rank", *(INDICATOR_LABELS.get(n, overall) for n in names)]
     rows = []
     for algorithm in summary["algorithms"]:
         ranks = [summary[n]["average_ranks"].get(algorithm) for n in names]
@@ -337,11 +364,71 @@ def ranks_html(summary: dict) -> str:
     return f"<table><tr>{head}</tr>{''.join(body)}</table>"
 
 
+def reference_test_table(summary: dict) -> tuple[list[str], list[list[str]]] | None:
+    """A paired study's signed-rank tests of the reference against each other algorithm, per
+    indicator: the row's arrow (↑ the row significantly better after Holm's correction, ↓
+    worse, ↔ neither), the Holm-corrected and the raw p-value and the number of pairs; None
+    for an unpaired study."""
+    if not summary.get("paired"):
+        return None
+    indicators = summary["indicators"]
+    reference = summary["reference_algorithm"]
+    header = [
+        f"vs {display_name(reference)}: arrow, Holm p (raw p, pairs)",
+        *(INDICATOR_LABELS.get(i, i) for i in indicators),
+    ]
+    rows = []
+    for algorithm in summary["algorithms"]:
+        if algorithm == reference:
+            continue
+        entries = []
+        for indicator in indicators:
+            test = summary[indicator].get("reference_tests", {}).get(algorithm)
+            if not test or test.get("p_holm") is None:
+                entries.append("–")
+                continue
+            arrow = ARROWS[FLIPPED[test["outcome"]]]
+            entries.append(
+                f"{arrow} {fmt.p_value(test['p_holm'])} "
+                f"({fmt.p_value(test['p_value'])}, {test['n_pairs']})"
+            )
+        rows.append([display_name(algorithm), *entries])
+    return header, rows
+
+
+def reference_tests_html(summary: dict) -> str:
+    """:func:`reference_test_table` as an HTML table ('' for an unpaired study)."""
+    table = reference_test_table(summary)
+    if table is None:
+        return ""
+    header, rows = table
+    head = "".join(f"<th>{html.escape(h)}</th>" for h in header)
+    body = "".join(
+        f"<tr><td>{html.escape(row[0])}</td>"
+        + "".join(f"<td class='num'>{html.escape(v)}</td>" for v in row[1:])
+        + "</tr>"
+        for row in rows
+    )
+    return f"<table><tr>{head}</tr>{body}</table>"
+
+
 def ranks_markdown(summary: dict) -> str:
-    """The same table as :func:`ranks_html`, in Markdown."""
+    """The same table as :func:`ranks_html`, in Markdown; a paired study's says its design
+    first and has the reference's signed-rank tests under it (an unpaired study's is the
+    paper's design, the table alone)."""
     header, rows = rank_table(summary)
     lines = ["| " + " | ".join(header) + " |", "|---" + "|---:" * (len(header) - 1) + "|"]
     lines += ["| " + " | ".join(row) + " |" for row in rows]
+    tests = reference_test_table(summary)
+    if tests is None:
+        return "\n".join(lines) + "\n"
+    test_header, test_rows = tests
+    lines = [design_sentence(summary), "", *lines, ""]
+    lines += [
+        "| " + " | ".join(test_header) + " |",
+        "|---" + "|---:" * (len(test_header) - 1) + "|",
+    ]
+    lines += ["| " + " | ".join(row) + " |" for row in test_rows]
     return "\n".join(lines) + "\n"
 
 
