@@ -82,6 +82,7 @@ def report(request, tmp_path_factory):
     return request.param, out
 
 
+@pytest.mark.slow  # builds two synthetic studies and reports them
 def test_the_report_writes_each_algorithms_worst_run(report):
     _, out = report
     with open(out / "worst_runs.csv", newline="") as handle:
@@ -106,6 +107,7 @@ def test_the_report_writes_each_algorithms_worst_run(report):
     assert (out / "worst_runs.md").read_text().startswith("Each algorithm's worst run")
 
 
+@pytest.mark.slow
 def test_the_report_says_which_design_its_ranks_use(report):
     paired, out = report
     summary = json.loads((out / "summary.json").read_text())
