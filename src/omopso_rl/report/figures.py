@@ -67,12 +67,18 @@ def _critical_differences(n: ReportNumbers, folder: Path) -> dict[str, Path]:
         analysis = n.summary[name]
         if not analysis["average_ranks"]:
             continue
+        label, blocks = indicator_label(name), analysis["n_blocks"]
+        title = f"{label} ({blocks} blocks)"
+        if analysis.get("descriptive"):
+            title = f"{label}, descriptive ({blocks} blocks, not independent: no CD)"
+        elif n.summary.get("paired"):
+            title = f"{label} ({blocks} environment × trial blocks)"
         stems[name] = stem = folder / f"cd_{name}"
         plot_critical_difference(
             analysis["average_ranks"],
             analysis["critical_difference"],
             stem,
-            title=f"{indicator_label(name)} ({analysis['n_blocks']} blocks)",
+            title=title,
         )
     return stems
 
