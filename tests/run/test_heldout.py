@@ -194,14 +194,14 @@ def test_an_interrupted_add_leaves_a_readable_folder_and_resumes(tmp_path, monke
 
     def fail_on_the_last_write(path, write):
         writes.append(path.name)
-        if len(writes) == 3:  # config.json with the new entry
+        if len(writes) == 4:  # config.json with the new entry
             raise KeyboardInterrupt
         real(path, write)
 
     monkeypatch.setattr(runfolder, "_replace_file", fail_on_the_last_write)
     with pytest.raises(KeyboardInterrupt):
         add_held_out(folder, episodes=5, force=True)
-    assert writes == ["config.json", HELD_OUT_FILE, "config.json"]
+    assert writes == ["config.json", HELD_OUT_FILE, "held_out_discounted.csv", "config.json"]
     assert load_run(folder).held_out is None  # old entry gone, new file not yet described
     assert not [p for p in folder.iterdir() if ".partial-" in p.name]
     monkeypatch.setattr(runfolder, "_replace_file", real)

@@ -33,6 +33,11 @@ The MORL literature's two further numbers (:data:`UTILITY_NAMES`), reported besi
   ``w . p`` is summed one objective at a time: EUM is the same number on every machine;
 - ``cardinality``: the number of distinct points on the non-dominated front.
 
+- ``hv_abs`` (:func:`absolute_hypervolume`): the hypervolume at a declared reference point in
+  reward units, no normalisation: morl-baselines' and pymoo's HV. The report takes the point
+  from ``data/reference_points.csv`` (:mod:`omopso_rl.analysis.reference_points`) for its
+  protocol, so that the same run has the same value in every study.
+
 Rows holding a non-finite value are left out; an empty front scores HV 0 and IGD+/GD+ NaN
 (EUM NaN, cardinality 0).
 """
@@ -105,12 +110,48 @@ def normalise(points: np.ndarray, reference: np.ndarray) -> np.ndarray:
 
 
 def hypervolume(points: np.ndarray, reference: np.ndarray) -> float:
-    """Normalised hypervolume in [0, 1] (see the module docstring)."""
+    """Normalised hypervolume in [0, 1] (see the module docstring) against the reference
+    *front* ``reference``, a ``(r, m)`` array; a reference *point* (one vector) is refused:
+    its ideal would equal its nadir and every front would score 1. The HV at a reference point
+    in reward units is :func:`absolute_hypervolume`."""
+    if np.ndim(reference) != 2:
+        raise ValueError(
+            "hypervolume(points, reference) takes a reference front, a (r, m) array, not a "
+            "reference point; the HV at a reference point is absolute_hypervolume(points, "
+            "ref_point)"
+        )
     scaled = normalise(points, reference)
     if len(scaled) == 0:
         return 0.0
     origin = np.zeros(scaled.shape[1])
     return float(moocore.hypervolume(scaled, ref=origin, maximise=True))
+
+
+def check_reference_point(ref_point: np.ndarray, n_objectives: int | None = None) -> np.ndarray:
+    """``ref_point`` as a float vector; ValueError unless it is one finite vector of
+    ``n_objectives`` values."""
+    point = np.asarray(ref_point, dtype=float)
+    if point.ndim != 1 or not len(point):
+        raise ValueError(f"a reference point is one vector of values, got shape {point.shape}")
+    if n_objectives is not None and len(point) != n_objectives:
+        raise ValueError(f"the reference point has {len(point)} values, not {n_objectives}")
+    if not np.isfinite(point).all():
+        raise ValueError(f"the reference point {point.tolist()} is not finite")
+    return point
+
+
+def absolute_hypervolume(points: np.ndarray, ref_point: np.ndarray) -> float:
+    """The hypervolume of ``points`` at ``ref_point``, both in reward units (higher is better),
+    as morl-baselines' ``hypervolume(ref_point, points)`` and pymoo's ``HV(ref_point=...)``
+    give it: the volume that the points dominate and that dominates the reference point, with
+    no normalisation, so that the same front has the same value in every study. Points that
+    do not strictly dominate ``ref_point`` add nothing; an empty front scores 0."""
+    point = check_reference_point(ref_point)
+    points = _as_points(points, len(point))
+    points = points[(points > point).all(axis=1)]
+    if len(points) == 0:
+        return 0.0
+    return float(moocore.hypervolume(points, ref=point, maximise=True))
 
 
 def igd_plus(points: np.ndarray, reference: np.ndarray) -> float:
@@ -169,13 +210,19 @@ INDICATOR_RECORDS: dict[str, Indicator] = {
         Indicator("gd_plus", "GD+", False, function=gd_plus),
         Indicator("eum", "EUM", True),
         Indicator("cardinality", "Cardinality", True),
+        Indicator("hv_abs", "HV at r", True),
     )
 }
 INDICATORS: dict[str, Callable[[np.ndarray, np.ndarray], float]] = {
     name: record.function for name, record in INDICATOR_RECORDS.items() if record.function
 }
 INDICATOR_NAMES: tuple[str, ...] = tuple(INDICATORS)  # Table 1's
-UTILITY_NAMES: tuple[str, ...] = tuple(n for n in INDICATOR_RECORDS if n not in INDICATORS)
+# Table 2's own two (pooled in its overall ranks); the absolute HV has a column there too, at
+# the protocol's reference point, but joins no pooled rank (:mod:`omopso_rl.report.utility_table`)
+ABSOLUTE_HV = "hv_abs"
+UTILITY_NAMES: tuple[str, ...] = tuple(
+    n for n in INDICATOR_RECORDS if n not in INDICATORS and n != ABSOLUTE_HV
+)
 HIGHER_IS_BETTER: dict[str, bool] = {n: r.higher_is_better for n, r in INDICATOR_RECORDS.items()}
 INDICATOR_LABELS: dict[str, str] = {n: r.label for n, r in INDICATOR_RECORDS.items()}
 

@@ -14,7 +14,7 @@ from ..core.memory import check_memory
 from ..jobs.locks import DirectoryLock
 from ..jobs.service import FolderLock, amend_identity, stored_identity
 from ..run.folder import find_runs, load_run
-from ..run.held_out import DEFAULT_EPISODES, add_held_out
+from ..run.held_out import DEFAULT_EPISODES, DISCOUNT, add_held_out, check_discount
 from ..run.outputs import writing
 from ..run.runner import RunSpec
 from ..study import STUDY_FILE
@@ -28,7 +28,9 @@ def add_parser(subparsers) -> None:
         description="For every run folder under RESULTS_DIR (a study folder, or one run folder) "
         "that has no held-out returns over --episodes episodes yet, evaluate the policies of "
         "its front on held-out episodes and write held_out.csv, exactly as a run does after "
-        "its search (see docs/run-folder.md). Resumable: folders already done are skipped.",
+        "its search (see docs/run-folder.md), and their gamma-discounted returns in "
+        "held_out_discounted.csv; a folder whose held-out returns predate the discounted ones "
+        "gets those of the same episodes. Resumable: folders already done are skipped.",
     )
     parser.add_argument(
         "results_dir", type=folder_path, metavar="RESULTS_DIR", help="a study or run folder"
@@ -38,6 +40,13 @@ def add_parser(subparsers) -> None:
         type=positive_int,
         default=DEFAULT_EPISODES,
         help=f"held-out episodes per policy (default: {DEFAULT_EPISODES})",
+    )
+    parser.add_argument(
+        "--gamma",
+        type=float,
+        default=DISCOUNT,
+        help="the discount factor of the discounted held-out returns, in (0, 1] "
+        f"(default: {DISCOUNT}, the morl-baselines protocol's)",
     )
     parser.add_argument(
         "--workers",
@@ -57,6 +66,7 @@ def add_parser(subparsers) -> None:
 
 def run(args: argparse.Namespace) -> int:
     root = Path(args.results_dir)
+    check_discount(args.gamma)
     if not root.is_dir():
         raise UserError(f"{root}: no such directory")
     folders = find_runs(root)
@@ -126,7 +136,12 @@ def _add(args, root, folders, workers) -> int:
                     not_applicable += 1
                     continue
                 done = add_held_out(
-                    folder, args.episodes, workers=workers, force=args.force, record=record
+                    folder,
+                    args.episodes,
+                    workers=workers,
+                    force=args.force,
+                    record=record,
+                    discount=args.gamma,
                 )
             if done:
                 added += 1
@@ -142,7 +157,8 @@ def _add(args, root, folders, workers) -> int:
         else ""
     )
     print(
-        f"held-out returns over {args.episodes} episodes: {added} run(s) added, "
+        f"held-out returns over {args.episodes} episodes (and discounted with gamma "
+        f"{args.gamma:g}): {added} run(s) added, "
         f"{present} already had them{tests}, {len(failed)} failed"
     )
     if failed:

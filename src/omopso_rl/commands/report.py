@@ -5,10 +5,20 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from ..analysis.reference_points import parse_ref_point
 from ..core.errors import UserError
-from ..report import build_report
+from ..report import PROTOCOLS, build_report
+from ..report.protocols import DEFAULT_PROTOCOL
 from ..run.outputs import REPORT_FOLDER, check_output, writing
 from .common import folder_path, positive_int
+
+
+def ref_point(text: str):
+    """``ENV=v1,v2[,...]`` (:func:`~omopso_rl.analysis.reference_points.parse_ref_point`)."""
+    try:
+        return parse_ref_point(text)
+    except UserError as error:
+        raise argparse.ArgumentTypeError(str(error).removeprefix("--ref-point ")) from None
 
 
 def add_parser(subparsers) -> None:
@@ -62,6 +72,27 @@ def add_parser(subparsers) -> None:
         "a paired study, refused for an unpaired one) or rank-sum (the default otherwise)",
     )
     parser.add_argument(
+        "--protocol",
+        choices=tuple(PROTOCOLS),
+        default=DEFAULT_PROTOCOL,
+        help="the convention of the numbers (docs/report.md): paper (undiscounted held-out "
+        "returns, HV normalised on the study's final sets; the default), morl-baselines "
+        "(held-out returns discounted with gamma 0.99, reference point -100 per objective) or "
+        "pgmorl (undiscounted, reference point at PGMORL's origin); every protocol adds the "
+        "absolute HV at its reference point (final_indicators.csv, Table 2) and protocol.csv",
+    )
+    parser.add_argument(
+        "--ref-point",
+        dest="ref_points",
+        type=ref_point,
+        action="append",
+        default=[],
+        metavar="ENV=V1,V2[,...]",
+        help="the reference point of ENV's absolute HV in reward units (one value per "
+        "objective), instead of the protocol's declared one (src/omopso_rl/data/"
+        "reference_points.csv); repeat for several environments",
+    )
+    parser.add_argument(
         "--videos",
         action="store_true",
         help="also render videos of the extremes and the knee of each algorithm's best trial "
@@ -97,6 +128,10 @@ def _command(args: argparse.Namespace) -> list[str]:
         command += ["--test", args.test]
     if args.first_trials is not None:
         command += ["--trials", str(args.first_trials)]
+    if args.protocol != DEFAULT_PROTOCOL:
+        command += ["--protocol", args.protocol]
+    for env, point in args.ref_points:
+        command += ["--ref-point", f"{env}={','.join(repr(float(v)) for v in point)}"]
     command += [flag for flag, on in (("--videos", args.videos), ("--force", args.force)) if on]
     return command
 
@@ -121,6 +156,8 @@ def run(args: argparse.Namespace) -> int:
             force=args.force,
             command=_command(args),
             trials=args.first_trials,
+            protocol=args.protocol,
+            ref_points=dict(args.ref_points),
         )
     skipped = len(summary["skipped_runs"])
     note = f", {skipped} skipped" if skipped else ""

@@ -12,6 +12,9 @@
   Table 2, the expected utility metric (EUM) and the front's cardinality with the statistics
   of Table 1, on the same returns (:mod:`omopso_rl.report.utility_table`); their rows also join
   ``indicators.csv`` and ``final_indicators.csv``;
+- ``protocol.csv``: the protocol (per environment and algorithm: objectives, horizon, γ,
+  reference point, episodes, held-out episodes, budget in evaluations and steps); the absolute
+  HV at that reference point joins ``final_indicators.csv`` and Table 2 (``hv_abs``);
 - ``table.md``, ``table.tex``, ``table.csv``: Table 1 (final sets, mean ± std, best and
   second marks, rank-sum arrows of the reference algorithm against each other one);
 - ``sample_efficiency.csv``, ``sample_efficiency.md``: the environment steps each algorithm needs
@@ -42,6 +45,10 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
+
+from ..analysis.indicators import check_reference_point
+from ..analysis.reference_points import known_environment
 from ..analysis.summary import TESTS
 from ..core.errors import UserError
 from ..core.opengl import check_opengl
@@ -61,6 +68,7 @@ from .indicator_values import (
     indicator_rows,
 )
 from .loading import RunResult, StudyRuns, Warn, load_results, load_study, warn_stderr
+from .protocols import DEFAULT_PROTOCOL, PROTOCOLS, protocol_of
 from .provenance import provenance
 from .tables import (
     efficiency_markdown,
@@ -73,6 +81,7 @@ from .tables import (
 from .videos import REPORT_RENDERING
 
 __all__ = [
+    "PROTOCOLS",
     "ReportNumbers",
     "RunResult",
     "StudyRuns",
@@ -98,6 +107,20 @@ __all__ = [
 X_AXES = ("generation", "evaluations", "steps")
 
 
+def check_ref_points(ref_points: dict) -> dict[str, np.ndarray]:
+    """``ref_points`` (env -> values) checked: a known environment id, one finite vector each;
+    a one-line UserError otherwise."""
+    checked = {}
+    for env, values in ref_points.items():
+        if not known_environment(env):
+            raise UserError(f"--ref-point: unknown environment id {env!r}")
+        try:
+            checked[env] = check_reference_point(values)
+        except (TypeError, ValueError) as error:
+            raise UserError(f"--ref-point {env}: {error}") from None
+    return checked
+
+
 def build_report(
     results_dir: str | Path,
     out_dir: str | Path,
@@ -113,6 +136,8 @@ def build_report(
     force: bool = True,
     command: list[str] | None = None,
     trials: int | None = None,
+    protocol: str = DEFAULT_PROTOCOL,
+    ref_points: dict | None = None,
 ) -> dict:
     """Write the whole report of the runs under ``results_dir`` into ``out_dir``; return summary.
 
@@ -130,6 +155,10 @@ def build_report(
     ``command``: the command line that made the report, for ``provenance.json`` and the page.
     ``trials``: only the runs of trials ``0 .. trials-1`` (an interim report of a study that
     is still running: it runs trial by trial, so its first trials are whole).
+    ``protocol``: ``"paper"`` (the default), ``"morl-baselines"`` or ``"pgmorl"``
+    (:mod:`omopso_rl.report.protocols`): which held-out returns (undiscounted, or discounted
+    with γ = 0.99) and which reference points of ``data/reference_points.csv`` the numbers use;
+    ``ref_points``: env -> a reference point (reward units) that replaces the declared one.
 
     The report is built in a temporary folder beside ``out_dir`` and moved into place once
     complete, under a lock (``.<name>.lock`` beside it): an interruption or a full disk leaves
@@ -141,6 +170,13 @@ def build_report(
         raise UserError(f"returns must be one of {', '.join(RETURNS)}, not {returns!r}")
     if hv not in HV_METHODS:
         raise UserError(f"HV normalisation must be one of {', '.join(HV_METHODS)}, not {hv!r}")
+    chosen = protocol_of(protocol)
+    if chosen.discounted and returns == "training":
+        raise UserError(
+            f"--protocol {protocol} reports discounted held-out returns; training returns are "
+            "undiscounted: leave out --returns training"
+        )
+    points = check_ref_points(ref_points or {})
     rendering = video_rendering or REPORT_RENDERING
     if videos:
         check_video_writer(rendering.fmt)
@@ -152,8 +188,9 @@ def build_report(
         remove_leftovers(out_dir)  # of an interrupted report: it may put the old one back
         check_output(out_dir, REPORT_FOLDER, force)  # again: another process may have written it
         with building(out_dir) as partial:
-            study = load_study(results_dir, returns, test, warn, trials)
-            numbers = compute(study, x_axis, returns, hv, reference_algorithm, warn)
+            gamma = chosen.gamma if returns == "held-out" else 1.0
+            study = load_study(results_dir, returns, test, warn, trials, gamma)
+            numbers = compute(study, x_axis, returns, hv, reference_algorithm, warn, chosen, points)
             info = provenance(results_dir, numbers.runs, command)
             return write_files(
                 partial, numbers, info, rendering if videos else None, progress, warn

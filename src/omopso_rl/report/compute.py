@@ -9,7 +9,7 @@ algorithm with the policies behind its points. :mod:`omopso_rl.report.files` wri
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -36,6 +36,8 @@ from .indicator_values import (
     sample_efficiency,
 )
 from .loading import RunResult, StudyRuns, Warn, safe_name
+from .protocol_table import absolute_rows, protocol_rows, reference_points
+from .protocols import DEFAULT_PROTOCOL, PROTOCOLS, Protocol
 
 Key = tuple[str, str, str]  # (env, algorithm, trial)
 
@@ -55,6 +57,7 @@ class ReportNumbers:
     generation_utility: list[tuple]  # EUM and cardinality of every generation
     final_rows: list[tuple]  # HV, IGD+, GD+ of every final set
     utility_rows: list[tuple]  # EUM and cardinality of every final set
+    absolute_rows: list[tuple]  # the absolute HV of every final set at its reference point
     observations: list[Observation]  # the final rows, as the statistics take them
     summary: dict  # Table 1: statistics, returns shown, HV normalisation
     utility: dict  # Table 2 (:func:`~omopso_rl.report.utility_table.utility_summary`)
@@ -66,6 +69,9 @@ class ReportNumbers:
     best: dict  # env -> algorithm -> (trial, final set) of its best trial
     policies: dict  # env -> algorithm -> the row of front.csv behind each point of ``best``
     details: dict  # the summary's other entries: trials, skipped runs, reference fronts, ...
+    protocol: Protocol = PROTOCOLS[DEFAULT_PROTOCOL]
+    reference_points: dict = field(default_factory=dict)  # env -> {"point", "source"}
+    protocol_rows: list[dict] = field(default_factory=list)  # protocol.csv's rows
 
 
 def _reference_info(
@@ -145,9 +151,12 @@ def compute(
     hv: str,
     reference_algorithm: str | None,
     warn: Warn,
+    protocol: Protocol = PROTOCOLS[DEFAULT_PROTOCOL],
+    ref_points: dict | None = None,
 ) -> ReportNumbers:
     """Every number of the report of ``study`` (see :func:`~omopso_rl.report.build_report`
-    for the options)."""
+    for the options); ``ref_points``: env -> the reference point that replaces the
+    protocol's declared one."""
     objective_names: dict[str, list[str]] = {}
     for run in study.runs:
         objective_names.setdefault(run.env, run.objective_names)
@@ -164,6 +173,8 @@ def compute(
     generation_utility = utility.generation_rows(runs)
     finals_rows = final_rows(runs, finals, references, bounds or None)
     utility_rows = utility.final_rows(runs, finals)
+    points = reference_points(runs, objective_names, protocol, ref_points or {})
+    absolute = absolute_rows(runs, finals, points)
     observations = [Observation(*row) for row in finals_rows]
     summary = summarise(
         observations,
@@ -175,6 +186,8 @@ def compute(
     reference_algorithm = summary["reference_algorithm"]
     if "reference_note" in summary:
         warn(summary["reference_note"])
+    if protocol.discounted and returns != "training":
+        summary["discount"] = protocol.gamma
     summary.update(
         returns=returns,
         held_out_episodes=study.held_out_episodes,
@@ -190,7 +203,9 @@ def compute(
     generation_indicators = [*rows, *generation_utility]
     fractions, costs = budget_fractions(generation_indicators, runs), run_costs(runs)
     rounds = round_points(generation_indicators, runs)
-    table_2 = utility.utility_summary(utility_rows, reference_algorithm, summary, objective_names)
+    table_2 = utility.utility_summary(
+        utility_rows, reference_algorithm, summary, objective_names, absolute, points
+    )
 
     best = best_trial_fronts(runs, observations, finals)
     by_key = {(r.env, r.algorithm, r.trial): r for r in runs}
@@ -226,6 +241,12 @@ def compute(
         "run_costs": costs,
         **({"pgmorl_rounds": rounds} if rounds else {}),
         "front_figures": FRONT_SOURCE,
+        "protocol": {
+            "name": protocol.name,
+            "description": protocol.description,
+            "gamma": protocol.gamma,
+            "reference_points": points,
+        },
     }
     return ReportNumbers(
         x_axis=x_axis,
@@ -239,6 +260,7 @@ def compute(
         generation_utility=generation_utility,
         final_rows=finals_rows,
         utility_rows=utility_rows,
+        absolute_rows=absolute,
         observations=observations,
         summary=summary,
         utility=table_2,
@@ -250,4 +272,7 @@ def compute(
         best=best,
         policies=policies,
         details=details,
+        protocol=protocol,
+        reference_points=points,
+        protocol_rows=protocol_rows(runs, objective_names, protocol, points, returns),
     )

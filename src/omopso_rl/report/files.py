@@ -25,6 +25,7 @@ from .figures import draw_figures
 from .index_page import write_index
 from .interactive import front_html, write_plotly_js
 from .loading import Warn, safe_name
+from .protocol_table import write_protocol_csv
 from .provenance import write_provenance
 from .tables import (
     EFFICIENCY_FIELDS,
@@ -76,12 +77,16 @@ def _write_tables(out_dir: Path, numbers: ReportNumbers) -> None:
         ["env", "algorithm", "trial", "generation", "indicator", "value"],
         [*n.indicator_rows, *n.generation_utility],
     )
+    returns = n.returns
+    if n.protocol.discounted and returns != "training":
+        returns = f"{returns} gamma={n.protocol.gamma:g}"
     _write_long(
         out_dir / "final_indicators.csv",
         ["env", "algorithm", "trial", "indicator", "value", "returns"],
-        [*n.final_rows, *n.utility_rows],
-        (n.returns,),
+        [*n.final_rows, *n.utility_rows, *n.absolute_rows],
+        (returns,),
     )
+    write_protocol_csv(out_dir, n.protocol_rows)
     _write_efficiency(out_dir, n.efficiency)
     write_budget_tables(out_dir, n.fractions, n.costs, display_name, n.rounds)
     (out_dir / "table.md").write_text(table_markdown(n.summary), encoding="utf-8")
@@ -135,7 +140,15 @@ def write_files(
         )
         for env in summary["environments"]
     }
-    summary = json_ready({**summary, **n.details, "figures": figures, "videos": rendered})
+    summary = json_ready(
+        {
+            **summary,
+            **n.details,
+            "figures": figures,
+            "videos": rendered,
+            "protocol_table": n.protocol_rows,
+        }
+    )
     (out_dir / "summary.json").write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
     write_provenance(out_dir, provenance)
     write_index(out_dir, summary, figures, n.x_axis, interactive, provenance)

@@ -13,6 +13,7 @@ from .budget import ROUNDS_FILE
 from .figures import BAND, CENTRE, FRONT_SOURCE
 from .interactive import PLAYER_SCRIPT, PLOTLY_JS, caption, clip_note
 from .loading import safe_name
+from .protocol_table import PROTOCOL_FILE, protocol_html
 from .provenance import BUDGETS_FILE, PROVENANCE_FILE, provenance_html
 from .tables import ranks_html, returns_caption, table_html
 from .utility_table import FILES as UTILITY_FILES
@@ -245,6 +246,8 @@ def write_index(
         figure(stem, INDICATOR_LABELS.get(name, "Overall")) for name, stem in figures["cd"].items()
     ]
     parts.append(utility_html(summary))
+    if "protocol" in summary:
+        parts.append(protocol_html(summary["protocol"], summary.get("protocol_table", [])))
     links = [
         "summary.json",
         "final_indicators.csv",
@@ -257,6 +260,7 @@ def write_index(
         "run_costs.md",
         *([f"{ROUNDS_FILE}.md"] if summary.get("pgmorl_rounds") else []),
         "ranks.md",
+        *([PROTOCOL_FILE] if "protocol" in summary else []),
         PROVENANCE_FILE,
         *([BUDGETS_FILE] if provenance and provenance.get("budgets_file") else []),
         *(UTILITY_FILES if summary.get("utility") else ()),

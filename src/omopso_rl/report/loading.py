@@ -7,7 +7,7 @@ import re
 import shlex
 import sys
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -45,6 +45,11 @@ class RunResult:
     trial_seed: int | None = None  # a paired study's trial seed (config.json's "paired")
     wall_time: np.ndarray | None = None  # seconds since the run started, at those generations
     deterministic: bool = False  # a test problem: its held-out returns are its final front
+    # the γ-discounted held-out returns of the same episodes, and their γ (None: none recorded;
+    # a test problem's are its held-out returns, for every γ)
+    held_out_discounted: np.ndarray | None = None
+    held_out_discount: float | None = None
+    max_episode_steps: int | None = None  # the run's episode cap (None: the registered one)
 
     @property
     def final_front(self) -> np.ndarray:
@@ -91,8 +96,10 @@ def _run_result(record) -> RunResult:
     held_out = record.config.get("held_out") or {}
     deterministic = is_test_problem(record.config["env_id"])
     held_out_returns = record.held_out
+    discounted = record.held_out_discounted
     if deterministic and held_out_returns is None:  # no episodes: nothing to draw again
         held_out_returns = maximised(record.front, record.config)
+        discounted = held_out_returns
     return RunResult(
         env=record.config["env_id"],
         algorithm=record.config["algorithm"],
@@ -109,6 +116,9 @@ def _run_result(record) -> RunResult:
         trial_seed=(record.config.get("paired") or {}).get("trial_seed"),
         wall_time=column("wall_time_s"),
         deterministic=deterministic,
+        held_out_discounted=discounted,
+        held_out_discount=held_out.get("discount") if discounted is not None else None,
+        max_episode_steps=record.config.get("max_episode_steps"),
     )
 
 
@@ -266,20 +276,46 @@ class StudyRuns:
     order: list[str] | None = None  # the study's own algorithm order (its study.json)
 
 
+def discounted_runs(runs: list[RunResult], results_dir: str | Path, gamma: float) -> list:
+    """``runs`` with their γ-discounted held-out returns standing for their held-out returns;
+    a one-line UserError saying how to add them where a run has none at ``gamma``."""
+    missing = [
+        r
+        for r in runs
+        if r.held_out_discounted is None or not (r.deterministic or r.held_out_discount == gamma)
+    ]
+    if missing:
+        episodes = missing[0].held_out_episodes or 10
+        command = (
+            f"omopso-rl held-out {shlex.quote(str(results_dir))} --episodes {episodes} "
+            f"--gamma {gamma:g}"
+        )
+        raise UserError(
+            f"{len(missing)} of {len(runs)} runs under {results_dir} have no held-out returns "
+            f"discounted with gamma {gamma:g} (held_out_discounted.csv); add them with "
+            f"`{command}` (the same episodes, evaluated once more)"
+        )
+    return [replace(r, held_out=r.held_out_discounted) for r in runs]
+
+
 def load_study(
     results_dir: str | Path,
     returns: str,
     test: str | None,
     warn: Warn = warn_stderr,
     trials: int | None = None,
+    gamma: float = 1.0,
 ) -> StudyRuns:
     """The runs under ``results_dir`` (of the first ``trials`` trials, if given) for a report
     on ``returns`` with ``test`` (None: the study's default); one-line UserErrors as
     :func:`load_results`, :func:`choose_test` and, with held-out returns,
-    :func:`require_held_out` give them."""
+    :func:`require_held_out` give them. ``gamma`` below 1: the held-out returns are the
+    discounted ones (:func:`discounted_runs`)."""
     runs, skipped = load_results(results_dir, warn, trials)
     paired, test = choose_test(runs, test)
     held_out_episodes = require_held_out(runs, results_dir) if returns == "held-out" else None
+    if gamma != 1.0:
+        runs = discounted_runs(runs, results_dir, gamma)
     order = study_order(Path(results_dir))
     return StudyRuns(results_dir, runs, skipped, paired, test, held_out_episodes, order)
 

@@ -65,6 +65,10 @@ def returns_caption(summary: dict) -> str | None:
         )
     else:
         text = "Training returns: each run's final front as its search estimated it."
+    if summary.get("discount") is not None:  # a protocol's discounted returns (none: the paper's)
+        text = text.replace(
+            "Held-out returns:", f"Held-out returns discounted with γ = {summary['discount']:g}:"
+        )
     method = summary.get("hv_normalisation", {}).get("method")
     if method == "bounds":
         text += (

@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from ..analysis.indicators import (
+    ABSOLUTE_HV,
     EUM_SEED,
     EUM_WEIGHTS,
     UTILITY_NAMES,
@@ -67,15 +68,32 @@ def final_rows(runs: list[RunResult], finals: dict[tuple, np.ndarray]) -> list[t
     return rows
 
 
-def utility_summary(rows: list[tuple], reference: str, table1: dict, names: dict) -> dict:
-    """Table 2's statistics (the structure of Table 1's), with the weight set described."""
-    summary = summarise(
-        [Observation(*row) for row in rows],
-        reference=reference,
-        indicators=UTILITY_NAMES,
-        test=table1.get("test", "rank-sum"),
-        paired=bool(table1.get("paired")),
-    )
+def utility_summary(
+    rows: list[tuple],
+    reference: str,
+    table1: dict,
+    names: dict,
+    absolute: list[tuple] | None = None,
+    points: dict | None = None,
+) -> dict:
+    """Table 2's statistics (the structure of Table 1's), with the weight set described.
+
+    ``absolute``: the rows of the absolute HV (``hv_abs``) at the reference points ``points``
+    (env -> {"point", "source"}), its own column: its cells, ranks and tests are its own, and
+    the overall ranks pool EUM and cardinality only, as before it had a column."""
+    options = {
+        "reference": reference,
+        "test": table1.get("test", "rank-sum"),
+        "paired": bool(table1.get("paired")),
+    }
+    summary = summarise([Observation(*row) for row in rows], indicators=UTILITY_NAMES, **options)
+    if absolute:
+        column = summarise(
+            [Observation(*row) for row in absolute], indicators=(ABSOLUTE_HV,), **options
+        )
+        summary[ABSOLUTE_HV] = column[ABSOLUTE_HV]
+        summary["indicators"] = [*summary["indicators"], ABSOLUTE_HV]
+        summary["reference_points"] = points or {}
     summary.update(
         returns=table1.get("returns"),
         held_out_episodes=table1.get("held_out_episodes"),
@@ -87,17 +105,30 @@ def utility_summary(rows: list[tuple], reference: str, table1: dict, names: dict
             "files": {env: f"{WEIGHTS_FOLDER}/{safe_name(env)}.csv" for env in names},
         },
     )
+    if table1.get("discount") is not None:
+        summary["discount"] = table1["discount"]
     return summary
 
 
 def caption(summary: dict) -> str:
-    """What Table 2 shows, in two sentences."""
+    """What Table 2 shows, in two sentences (three with the absolute HV)."""
     text = returns_caption(summary) or ""
-    return (
+    text = (
         f"{text} EUM: mean over {EUM_WEIGHTS} evenly spread weight vectors (Riesz s-energy, "
         f"seed {EUM_SEED}, files {WEIGHTS_FOLDER}/) of the best weighted-sum return on the final "
         "set, in raw reward units; cardinality: the number of distinct non-dominated points."
     ).strip()
+    points = summary.get("reference_points")
+    if ABSOLUTE_HV in summary.get("indicators", ()) and points:
+        at = "; ".join(
+            f"{env} ({', '.join(f'{v:g}' for v in p['point'])})" for env, p in points.items()
+        )
+        text += (
+            f" HV at r: the hypervolume of the final set at the declared reference point r, in "
+            f"reward units, not normalised (protocol.csv): {at}. Overall ranks pool EUM and "
+            "cardinality."
+        )
+    return text
 
 
 def write_utility(out_dir: Path, summary: dict, names: dict[str, list[str]]) -> None:

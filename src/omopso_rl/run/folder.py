@@ -45,6 +45,8 @@ HISTORY_COLUMNS = (
     "front_size",
 )
 HELD_OUT_FILE = "held_out.csv"  # present when config.json has a "held_out" entry
+# the same episodes' discounted returns: present when that entry has a "discount"
+DISCOUNTED_FILE = "held_out_discounted.csv"
 
 
 @dataclass
@@ -60,6 +62,8 @@ class RunRecord:
     history_fronts: dict[int, np.ndarray] = field(default_factory=dict)  # generation -> (k_g, m)
     path: Path | None = None
     held_out: np.ndarray | None = None  # (k, m) held-out mean returns, rows as in front
+    # (k, m) their γ-discounted mean returns (γ: config.json's held_out.discount)
+    held_out_discounted: np.ndarray | None = None
     # the columns of diagnostics.csv (omopso_rl.run.diagnostics), written when present; a
     # loaded record leaves them out
     diagnostics: dict[str, list[float]] | None = None
@@ -148,28 +152,42 @@ def _write_held_out_csv(stream, names: list[str], returns: np.ndarray) -> None:
     writer.writerows(_fmt(row) for row in returns)
 
 
-def update_held_out(path: str | Path, record: RunRecord, returns: np.ndarray, info: dict) -> None:
-    """Give the existing run folder ``path`` (read as ``record``) held-out returns.
+def update_held_out(
+    path: str | Path,
+    record: RunRecord,
+    returns: np.ndarray,
+    info: dict,
+    discounted: np.ndarray | None = None,
+) -> None:
+    """Give the existing run folder ``path`` (read as ``record``) held-out returns (and their
+    discounted ones, where ``info`` has a ``discount``).
 
     Each file is replaced atomically, in an order that never leaves config.json describing
-    held-out returns that ``held_out.csv`` does not hold: an older entry is taken out first,
-    ``held_out.csv`` written next, and the new entry put in last.
+    held-out returns that ``held_out.csv`` (``held_out_discounted.csv``) does not hold: an
+    older entry is taken out first, the files written next, and the new entry put in last.
     """
     path = Path(path)
     returns = np.asarray(returns, dtype=np.float64)
-    if returns.shape != record.front.shape:
-        raise ValueError(
-            f"held-out returns {returns.shape} do not match front {record.front.shape}"
-        )
+    for values in (returns, returns if discounted is None else discounted):
+        if np.shape(values) != record.front.shape:
+            raise ValueError(
+                f"held-out returns {np.shape(values)} do not match front {record.front.shape}"
+            )
+    if ("discount" in info) != (discounted is not None):
+        raise ValueError("discounted held-out returns go with a discount in their entry")
     config = record.config
     if "held_out" in config:
         config = {k: v for k, v in config.items() if k != "held_out"}
         _replace_file(path / "config.json", lambda s: s.write(_config_text(config)))
     names = list(record.objective_names)
     _replace_file(path / HELD_OUT_FILE, lambda s: _write_held_out_csv(s, names, returns))
+    if discounted is not None:
+        values = np.asarray(discounted, dtype=np.float64)
+        _replace_file(path / DISCOUNTED_FILE, lambda s: _write_held_out_csv(s, names, values))
     config = place_held_out(config, info)
     _replace_file(path / "config.json", lambda s: s.write(_config_text(config)))
     record.config, record.held_out = config, returns
+    record.held_out_discounted = None if discounted is None else np.asarray(discounted, float)
 
 
 def _save_policies(path: Path, record: RunRecord, spec: PolicySpec) -> None:
@@ -234,6 +252,9 @@ def _fill_run(partial: Path, record: RunRecord, config_text: str, figure: RunFig
     if record.held_out is not None:
         with open(partial / HELD_OUT_FILE, "w", newline="") as handle:
             _write_held_out_csv(handle, names, record.held_out)
+    if record.held_out_discounted is not None:
+        with open(partial / DISCOUNTED_FILE, "w", newline="") as handle:
+            _write_held_out_csv(handle, names, record.held_out_discounted)
     spec = record.policy
     if spec is None:  # a test problem's decision vectors (omopso_rl.core.testproblems)
         np.savez(
@@ -422,6 +443,8 @@ def load_run(path: str | Path) -> RunRecord:
         read_config(config, names, policy, policies_env)
         reading = HELD_OUT_FILE
         held_out = _read_held_out(path, config, names, front)
+        reading = DISCOUNTED_FILE
+        discounted = _read_held_out(path, config, names, front, DISCOUNTED_FILE)
     except UserError:
         raise
     except Exception as error:  # any parse failure means a corrupt folder
@@ -439,6 +462,7 @@ def load_run(path: str | Path) -> RunRecord:
         history_fronts=history_fronts,
         path=path,
         held_out=held_out,
+        held_out_discounted=discounted,
     )
 
 
@@ -487,17 +511,25 @@ def settings_conflict(configs: list[tuple[Path, dict]]) -> str | None:
     return None
 
 
-def _read_held_out(path: Path, config: dict, names: list[str], front: np.ndarray):
-    """held_out.csv where config.json describes it (a file without that entry is a leftover)."""
-    if "held_out" not in config:
+def _read_held_out(
+    path: Path, config: dict, names: list[str], front: np.ndarray, name: str = HELD_OUT_FILE
+):
+    """held_out.csv (or held_out_discounted.csv) where config.json describes it (a file
+    without that entry is a leftover)."""
+    entry = config.get("held_out")
+    if entry is None or (name == DISCOUNTED_FILE and "discount" not in entry):
         return None
-    if not (path / HELD_OUT_FILE).is_file():
-        raise ValueError(f"config.json describes held-out returns but {HELD_OUT_FILE} is missing")
-    header, held_out = _read_csv(path / HELD_OUT_FILE)
-    _check_header(HELD_OUT_FILE, header, names)
+    if name == DISCOUNTED_FILE:
+        gamma = entry["discount"]
+        if isinstance(gamma, bool) or not isinstance(gamma, (int, float)) or not 0 < gamma <= 1:
+            raise ValueError(f"config.json: held_out.discount must lie in (0, 1], got {gamma!r}")
+    if not (path / name).is_file():
+        raise ValueError(f"config.json describes held-out returns but {name} is missing")
+    header, held_out = _read_csv(path / name)
+    _check_header(name, header, names)
     if held_out.shape != front.shape:
         raise ValueError(
-            f"{HELD_OUT_FILE} does not match front.csv: {len(held_out)} policies where "
+            f"{name} does not match front.csv: {len(held_out)} policies where "
             f"front.csv has {len(front)}"
         )
     return held_out

@@ -314,7 +314,7 @@ def record(spec: RunSpec, result: SearchResult) -> RunRecord:
         for key in NOT_FOR_TEST_PROBLEMS:
             config.pop(key, None)
         config["objective_sense"] = "minimise"
-    held_out = None
+    held_out = discounted = None
     if spec.held_out_episodes and result.evaluation is not None:
         evaluated = evaluate_held_out(
             result.evaluation,
@@ -325,7 +325,7 @@ def record(spec: RunSpec, result: SearchResult) -> RunRecord:
             avoid_calls=avoided_calls(spec, result.evaluation_calls),
         )
         config = place_held_out(config, evaluated.info)
-        held_out = evaluated.returns
+        held_out, discounted = evaluated.returns, evaluated.discounted
     return RunRecord(
         config=config,
         objective_names=result.objective_names,
@@ -335,6 +335,7 @@ def record(spec: RunSpec, result: SearchResult) -> RunRecord:
         history=result.history,
         history_fronts=result.history_fronts,
         held_out=held_out,
+        held_out_discounted=discounted,
         diagnostics=result.diagnostics,
     )
 
