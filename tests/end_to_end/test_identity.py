@@ -44,7 +44,14 @@ REPORT_FILES = ("table.csv", "table.md", "final_indicators.csv", "indicators.csv
 # same bytes as the old report's on the same runs. The run files' hashes never changed. The
 # two files with EUM rows were pinned again when EUM became the same bits on every CPU (its
 # weights shipped, its sums in a fixed order): before, they differed between an Intel Xeon
-# and an AMD EPYC.
+# and an AMD EPYC. final_indicators.csv was pinned again when every report gained the absolute
+# HV at the declared reference point (data/reference_points.csv, the paper protocol's): its
+# rows `hv_abs` are appended after the others, whose bytes were checked to be the same as
+# before. Of the report's other files under the paper protocol, Table 1 (table.*), ranks.md,
+# indicators.csv and summary.json's numbers are unchanged; table_utility.*, ranks_utility.md
+# (Table 2 gained the column "HV at r", its overall ranks still pool EUM and cardinality),
+# summary.json (new entries protocol and protocol_table), index.html (the protocol table) and
+# the new protocol.csv changed or were added on purpose (none of them pinned here).
 PINNED: dict[str, str] = {
     "mo-hopper-v5/moead/trial_00/front.csv": "0edb6cf392f8febb",
     "mo-hopper-v5/moead/trial_00/held_out.csv": "38e8864cd0d1aa65",
@@ -94,7 +101,7 @@ PINNED: dict[str, str] = {
     "mo-swimmer-v5/smsemoa/trial_00/held_out.csv": "b6657670d5fd1566",
     "mo-swimmer-v5/smsemoa/trial_00/history.csv": "918f17a4ec1787fb",
     "mo-swimmer-v5/smsemoa/trial_00/history_fronts.csv": "da7cc4190c2150f4",
-    "report/final_indicators.csv": "0948faf85401929b",
+    "report/final_indicators.csv": "e8c3ede81600c6c5",
     "report/indicators.csv": "c0fa55a094229c0b",
     "report/ranks.md": "50cf4bf06faa4084",
     "report/table.csv": "cdd400e621a497de",

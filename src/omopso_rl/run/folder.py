@@ -173,7 +173,9 @@ def update_held_out(
             raise ValueError(
                 f"held-out returns {np.shape(values)} do not match front {record.front.shape}"
             )
-    if ("discount" in info) != (discounted is not None):
+    if discounted is None:  # no discounted returns: the entry claims none (a file is a leftover)
+        info = {k: v for k, v in info.items() if k != "discount"}
+    elif "discount" not in info:
         raise ValueError("discounted held-out returns go with a discount in their entry")
     config = record.config
     if "held_out" in config:
@@ -223,8 +225,13 @@ def write_run(
     nothing behind.
     """
     path = check_output(path, RUN_FOLDER, force)
+    config = record.config
+    entry = config.get("held_out")
+    if isinstance(entry, dict) and "discount" in entry and record.held_out_discounted is None:
+        # no discounted returns to write: the entry claims none
+        config = place_held_out(config, {k: v for k, v in entry.items() if k != "discount"})
     with writing(path):
-        config_text = _config_text(record.config)
+        config_text = _config_text(config)
         return _write_folder(path, lambda partial: _fill_run(partial, record, config_text, figure))
 
 
