@@ -38,6 +38,7 @@ from .indicator_values import (
 from .loading import RunResult, StudyRuns, Warn, safe_name
 from .protocol_table import absolute_rows, protocol_rows, reference_points
 from .protocols import DEFAULT_PROTOCOL, PROTOCOLS, Protocol
+from .worst_runs import worst_runs
 
 Key = tuple[str, str, str]  # (env, algorithm, trial)
 
@@ -69,6 +70,7 @@ class ReportNumbers:
     best: dict  # env -> algorithm -> (trial, final set) of its best trial
     policies: dict  # env -> algorithm -> the row of front.csv behind each point of ``best``
     details: dict  # the summary's other entries: trials, skipped runs, reference fronts, ...
+    worst: list[dict]  # each algorithm's worst run per environment (:mod:`.worst_runs`)
     protocol: Protocol = PROTOCOLS[DEFAULT_PROTOCOL]
     reference_points: dict = field(default_factory=dict)  # env -> {"point", "source"}
     protocol_rows: list[dict] = field(default_factory=list)  # protocol.csv's rows
@@ -213,6 +215,7 @@ def compute(
         env: {a: final_policies(by_key[(env, a, t)], returns) for a, (t, _) in per.items()}
         for env, per in best.items()
     }
+    worst = worst_runs(observations, utility_rows, summary["algorithms"], returns)
     trials: dict[str, dict[str, list[str]]] = {}
     for run in runs:
         trials.setdefault(run.env, {}).setdefault(run.algorithm, []).append(run.trial)
@@ -247,6 +250,7 @@ def compute(
             "gamma": protocol.gamma,
             "reference_points": points,
         },
+        "worst_runs": worst,
     }
     return ReportNumbers(
         x_axis=x_axis,
@@ -275,4 +279,5 @@ def compute(
         protocol=protocol,
         reference_points=points,
         protocol_rows=protocol_rows(runs, objective_names, protocol, points, returns),
+        worst=worst,
     )

@@ -36,6 +36,7 @@ from .tables import (
     write_table_csv,
 )
 from .videos import render_videos
+from .worst_runs import write_worst_runs
 
 
 def _write_fronts(folder: Path, fronts: dict[str, np.ndarray], names: dict[str, list[str]]) -> None:
@@ -45,6 +46,13 @@ def _write_fronts(folder: Path, fronts: dict[str, np.ndarray], names: dict[str, 
             writer = csv.writer(handle)
             writer.writerow(names[env])
             writer.writerows([repr(float(v)) for v in row] for row in front)
+
+
+def _in_folder_order(rows: Iterable[tuple]) -> list[tuple]:
+    """Rows ``(env, algorithm, trial, ...)`` by environment, algorithm and trial, as the run
+    folders sort (the tables and figures follow the study's order, the data files the
+    folders'); rows of one run keep their order."""
+    return sorted(rows, key=lambda row: (row[0], row[1], row[2]))
 
 
 def _write_long(path: Path, header: list[str], rows: Iterable[tuple], tail: tuple = ()) -> None:
@@ -75,7 +83,7 @@ def _write_tables(out_dir: Path, numbers: ReportNumbers) -> None:
     _write_long(
         out_dir / "indicators.csv",
         ["env", "algorithm", "trial", "generation", "indicator", "value"],
-        [*n.indicator_rows, *n.generation_utility],
+        [*_in_folder_order(n.indicator_rows), *_in_folder_order(n.generation_utility)],
     )
     returns = n.returns
     if n.protocol.discounted and returns != "training":
@@ -83,7 +91,11 @@ def _write_tables(out_dir: Path, numbers: ReportNumbers) -> None:
     _write_long(
         out_dir / "final_indicators.csv",
         ["env", "algorithm", "trial", "indicator", "value", "returns"],
-        [*n.final_rows, *n.utility_rows, *n.absolute_rows],
+        [
+            *_in_folder_order(n.final_rows),
+            *_in_folder_order(n.utility_rows),
+            *_in_folder_order(n.absolute_rows),
+        ],
         (returns,),
     )
     write_protocol_csv(out_dir, n.protocol_rows)
@@ -94,6 +106,7 @@ def _write_tables(out_dir: Path, numbers: ReportNumbers) -> None:
     (out_dir / "table.tex").write_text(table_latex(n.summary), encoding="utf-8")
     write_table_csv(n.summary, out_dir / "table.csv")
     utility.write_utility(out_dir, n.utility, n.objective_names)
+    write_worst_runs(out_dir, n.worst)
 
 
 def write_files(
