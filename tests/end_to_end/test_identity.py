@@ -101,7 +101,7 @@ PINNED: dict[str, str] = {
     "mo-swimmer-v5/smsemoa/trial_00/held_out.csv": "b6657670d5fd1566",
     "mo-swimmer-v5/smsemoa/trial_00/history.csv": "918f17a4ec1787fb",
     "mo-swimmer-v5/smsemoa/trial_00/history_fronts.csv": "da7cc4190c2150f4",
-    "report/final_indicators.csv": "e8c3ede81600c6c5",
+    "report/final_indicators.csv": "db34045fed867124",
     "report/indicators.csv": "c0fa55a094229c0b",
     "report/ranks.md": "50cf4bf06faa4084",
     "report/table.csv": "cdd400e621a497de",

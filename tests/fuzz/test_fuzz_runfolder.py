@@ -87,6 +87,7 @@ READ_FILES = (
     "history.csv",
     "history_fronts.csv",
     "held_out.csv",
+    "held_out_discounted.csv",
 )
 # the text files whose encoding can be wrong (policies.npz is binary: its damages are the
 # truncation and the header)
@@ -117,7 +118,12 @@ def test_a_damaged_file_is_named_in_one_line(run_folder, tmp_path, capsys, name,
     assert "\n" not in message
     assert str(folder) in message and name in message, message
     assert "pickle" not in message.lower()
-    if damage == "wrong header" and name in ("history.csv", "history_fronts.csv", "held_out.csv"):
+    if damage == "wrong header" and name in (
+        "history.csv",
+        "history_fronts.csv",
+        "held_out.csv",
+        "held_out_discounted.csv",
+    ):
         assert "expected" in message and "renamed" in message, message
     if damage == "byte-order mark":
         assert "byte-order mark" in message, message
@@ -173,8 +179,8 @@ def study(tmp_path_factory):
 TRIAL = Path("runs") / "zdt1" / "spea2" / "trial_01"
 
 
-# a test problem's run (the study's) has no held_out.csv
-@pytest.mark.parametrize("name, damage", [c for c in cases() if c[0] != "held_out.csv"])
+# a test problem's run (the study's) has no held_out.csv nor held_out_discounted.csv
+@pytest.mark.parametrize("name, damage", [c for c in cases() if not c[0].startswith("held_out")])
 def test_the_report_names_the_damaged_file_of_the_run_it_skips(study, tmp_path, name, damage):
     from omopso_rl.report.loading import load_results
 
