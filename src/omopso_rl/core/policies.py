@@ -276,7 +276,8 @@ class PolicySpec:
         """Actions from output-layer values.
 
         Continuous: bounds-scaled sigmoid, or clipped to the bounds (``clip`` head). Discrete: the action whose softmax CDF first
-        exceeds ``uniforms`` (one uniform number in [0, 1) per row of ``logits``).
+        exceeds ``uniforms`` (one uniform number in [0, 1) per row of ``logits``); without
+        ``uniforms``, the most probable action (greedy).
         """
         if self.action_type == "continuous":
             if self.head == "clip":
@@ -285,6 +286,8 @@ class PolicySpec:
             if self._unbounded is None:
                 return low + span * sigmoid(logits)
             return self._half_bounded(logits)
+        if uniforms is None:
+            return np.argmax(logits, axis=-1)
         probabilities = softmax(logits)
         cdf = np.cumsum(probabilities, axis=-1)
         u = np.asarray(uniforms)[..., None] * cdf[..., -1:]

@@ -249,10 +249,7 @@ def _fill_run(partial: Path, record: RunRecord, config_text: str, figure: RunFig
     _write_csv(
         partial / "history.csv",
         list(HISTORY_COLUMNS),
-        (
-            [int(g), int(e), int(p), int(s), int(d), repr(float(t)), int(k)]
-            for g, e, p, s, d, t, k in zip(*columns, strict=True)
-        ),
+        (history_row(row) for row in zip(*columns, strict=True)),
     )
     _write_csv(
         partial / "history_fronts.csv",
@@ -267,6 +264,34 @@ def _fill_run(partial: Path, record: RunRecord, config_text: str, figure: RunFig
         )
     if figure is not None:
         figure(record, partial)
+
+
+def history_row(values) -> list:
+    """One row of history.csv from its values in :data:`HISTORY_COLUMNS` order."""
+    g, e, p, s, d, t, k = values
+    return [int(g), int(e), int(p), int(s), int(d), repr(float(t)), int(k)]
+
+
+class LiveHistory:
+    """history.csv written as a run goes: the header at once, then each generation's row
+    appended and flushed when the generation ends (a long run can be followed with
+    ``tail -f``). Its final bytes are those of the run folder's history.csv. Call it with a
+    progress row (:data:`omopso_rl.algorithms.adapter.Progress`); ``close()`` at the end."""
+
+    def __init__(self, path: str | Path) -> None:
+        self.path = Path(path)
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self._handle = open(self.path, "w", newline="")
+        self._writer = csv.writer(self._handle)
+        self._writer.writerow(HISTORY_COLUMNS)
+        self._handle.flush()
+
+    def __call__(self, row: dict) -> None:
+        self._writer.writerow(history_row([row[name] for name in HISTORY_COLUMNS]))
+        self._handle.flush()
+
+    def close(self) -> None:
+        self._handle.close()
 
 
 def copy_run(source: str | Path, path: str | Path, config: dict) -> Path:
