@@ -13,7 +13,10 @@ sensitivity analysis), with three differences:
 
 Every evaluation goes through :meth:`TestProblem._evaluate`, where it is counted, as for a
 :class:`~omopso_rl.evaluation.problem.MORLProblem`. Problems keep pymoo's default sizes (ZDT1-3: 30
-variables, ZDT4 and ZDT6: 10; DTLZ: 3 objectives).
+variables, ZDT4 and ZDT6: 10; DTLZ: 3 objectives). ``bnh`` (Binh and Korn) and ``srn``
+(Srinivas and Deb) have two inequality constraints each: pymoo's algorithms and every OMOPSO
+variant prefer feasible solutions (feasibility-first dominance, docs/algorithm.md), and a
+run's front then holds only feasible ones once any was found.
 """
 
 from __future__ import annotations
@@ -38,6 +41,9 @@ TEST_PROBLEMS: dict[str, tuple[int, int]] = {
     "dtlz5": (10, 3),
     "dtlz6": (10, 3),
     "dtlz7": (10, 3),
+    # constrained (inequality constraints g(x) <= 0), with their known fronts
+    "bnh": (2, 2),
+    "srn": (2, 2),
 }
 DECISION_VECTOR = "decision-vector"  # policies.npz ``kind`` of a test problem's run
 
@@ -81,13 +87,19 @@ class TestProblem(Problem):
             n_obj=self.inner.n_obj,
             xl=np.asarray(self.inner.xl, dtype=float),
             xu=np.asarray(self.inner.xu, dtype=float),
+            n_ieq_constr=self.inner.n_ieq_constr,
         )
 
     def _evaluate(self, X, out, *args, **kwargs) -> None:
         X = np.atleast_2d(X)
         self.n_calls += 1
         self.n_evaluations += len(X)
-        out["F"] = np.asarray(self.inner.evaluate(X, return_values_of=["F"]), dtype=float)
+        if self.n_ieq_constr:
+            F, G = self.inner.evaluate(X, return_values_of=["F", "G"])
+            out["G"] = np.asarray(G, dtype=float)
+        else:
+            F = self.inner.evaluate(X, return_values_of=["F"])
+        out["F"] = np.asarray(F, dtype=float)
 
     def counts(self) -> dict[str, int]:
         """Evaluations so far (episodes, steps and diverged episodes are always 0)."""

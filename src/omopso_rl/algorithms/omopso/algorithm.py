@@ -55,6 +55,35 @@ from .parameters import (
 from .survival import Swarm, survival_of
 from .velocity import move_rule
 
+# The objectives an infeasible solution is given in every objective, plus its constraint
+# violation: beyond any feasible objective value, so that Pareto dominance becomes
+# feasibility-first dominance (see feasibility_first).
+INFEASIBLE_OBJECTIVE = 1.0e12
+
+
+def feasibility_first(evaluated: Population) -> None:
+    """Give each infeasible solution of ``evaluated`` (constraint violation ``CV > 0``, from
+    pymoo's evaluator) the objectives ``INFEASIBLE_OBJECTIVE + CV`` in every objective.
+
+    Every rule of OMOPSO compares solutions by Pareto dominance on ``F`` (personal bests,
+    leaders, ε-archive, survival, local steps); on these objectives it is Deb's
+    feasibility-first dominance, as pymoo's algorithms use it: a feasible solution dominates
+    every infeasible one, and of two infeasible ones the less violating dominates. So the
+    archive holds only feasible solutions once one is found. An unconstrained problem (every
+    environment) is left as it is.
+    """
+    CV = evaluated.get("CV")
+    if CV is None or not len(evaluated):
+        return
+    violation = np.asarray(CV, dtype=float).reshape(len(evaluated), -1).max(axis=1)
+    infeasible = violation > 0
+    if not infeasible.any():
+        return
+    F = np.array(evaluated.get("F"), dtype=float)
+    F[infeasible] = INFEASIBLE_OBJECTIVE + violation[infeasible, None]
+    evaluated.set("F", F)
+
+
 __all__ = [
     "ALGORITHM_KEYWORDS",
     "INERTIA_RULES",
@@ -183,6 +212,7 @@ class OMOPSO(Algorithm):
     def _initialize_advance(self, infills: Population | None = None, **kwargs) -> None:
         """Zero velocities, pBest = start, then the first leaders and ε-archive."""
         assert infills is not None  # pymoo passes the evaluated initial swarm
+        feasibility_first(infills)
         swarm = infills[: self.parameters.swarm_size]
         self.pop = swarm
         self.velocity = np.zeros((len(swarm), self.problem.n_var))
@@ -219,6 +249,7 @@ class OMOPSO(Algorithm):
         re-evaluations, then the leaders and the ε-archive."""
         if infills is None:
             raise ValueError("OMOPSO follows pymoo's ask-and-tell scheme: give it the infills")
+        feasibility_first(infills)
         n_swarm = self.parameters.swarm_size
         n_offered = n_swarm + self.local_steps.n
         assert self.personal_best is not None and self._epsilon_archive is not None
