@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 MORL_STAMP := $(VENV)/.installed-morl
 
-.PHONY: demo test test-fast install install-morl lint eum-weights clean
+.PHONY: demo test test-fast install install-morl lint docs eum-weights clean
 
 $(STAMP): pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(VENV)
@@ -44,10 +44,18 @@ test-fast: $(STAMP)
 ## Lint, format, types (mypy on src/, pyproject.toml's [tool.mypy]) and the import contract
 ## (import-linter, pyproject.toml's [tool.importlinter]); CI runs it before the tests.
 lint: $(STAMP)
-	$(BIN)/ruff check src tests benchmarks
-	$(BIN)/ruff format --check src tests benchmarks
+	$(BIN)/ruff check src tests benchmarks examples
+	$(BIN)/ruff format --check src tests benchmarks examples
 	$(BIN)/mypy src/omopso_rl
 	$(BIN)/lint-imports
+
+## The API reference (docs/api/index.html): the public names of omopso_rl and their docstrings,
+## built offline by pdoc; a warning fails it (MuJoCo's import runs glfw's version probe, which
+## pdoc allows only with PDOC_ALLOW_EXEC).
+docs: $(STAMP)
+	rm -rf docs/api
+	PDOC_ALLOW_EXEC=1 PYTHONWARNINGS=error $(BIN)/pdoc omopso_rl '!omopso_rl\..*' --docformat markdown --no-search --output-directory docs/api
+	@echo "API reference: docs/api/index.html"
 
 ## Remake the EUM weight sets that ship with the package (src/omopso_rl/data/eum_weights_<m>.csv,
 ## 2 to 8 objectives) with pymoo; `git diff` then shows whether this CPU gives other bits.

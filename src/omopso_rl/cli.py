@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import re
 import sys
 from importlib import import_module
 
@@ -26,8 +27,33 @@ COMMANDS = (
 COMMAND_NAMES = {name.replace("_", "-"): name for name in COMMANDS}
 
 
+# One example per sub-command, shown at the end of its --help.
+EXAMPLES = {
+    "run": "omopso-rl run --env mo-swimmer-v5 --generations 10 --bounds -2,2 "
+    "--option inertia=0.3,0.3 --out runs/swimmer",
+    "evaluate": "omopso-rl evaluate runs/swimmer --episodes 10 --seed 1 --out swimmer-eval.csv",
+    "held_out": "omopso-rl held-out results/quick --episodes 10",
+    "study": "omopso-rl study studies/quick.toml --out results/quick --generations 2 "
+    "--pop-size 6 --bounds -2,2",
+    "sensitivity": "omopso-rl sensitivity studies/sensitivity.toml --out results/sensitivity",
+    "report": "omopso-rl report results/quick --out results/quick-report",
+    "stats": "omopso-rl stats results/quick-report/table.csv --out summary.json",
+    "envs": "omopso-rl envs",
+    "render": "omopso-rl render runs/swimmer --out runs/swimmer-videos --policies extremes",
+}
+
+# A value that starts with a minus sign and a digit is a value, never an option: "-2,2",
+# "-0.5", "-1e-3" (argparse's own rule takes only plain numbers such as "-2").
+NEGATIVE_VALUE = re.compile(r"^-\.?\d[\d.,eE+\-]*$")
+
+
 class OneLineParser(argparse.ArgumentParser):
-    """An ArgumentParser whose errors are one line (the usage is in ``--help``)."""
+    """An ArgumentParser whose errors are one line (the usage is in ``--help``), and which
+    takes negative numbers and lists of them as values (``--bounds -2,2``)."""
+
+    def __init__(self, *args, **kwargs) -> None:
+        super().__init__(*args, **kwargs)
+        self._negative_number_matcher = NEGATIVE_VALUE
 
     def error(self, message: str):
         self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
@@ -43,7 +69,9 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
     """
     parser = OneLineParser(
         prog="omopso-rl",
-        description="Multi-objective RL by particle swarm (OMOPSO-RL) and evolutionary search.",
+        description="Multi-objective RL by particle swarm (OMOPSO-RL, of the paper 'Particle "
+        "Swarm Algorithm for Multi-objective Reinforcement Learning', whose settings are the "
+        "defaults) and evolutionary search.",
     )
     parser.add_argument("--version", action="version", version=f"omopso-rl {__version__}")
     subparsers = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
@@ -59,6 +87,8 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
                 continue
             raise
         module.add_parser(subparsers)
+        command_parser = subparsers.choices[name.replace("_", "-")]
+        command_parser.epilog = f"example: {EXAMPLES[name]}"
     return parser
 
 

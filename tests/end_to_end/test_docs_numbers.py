@@ -38,10 +38,11 @@ def _cost_range(env: str) -> str:
 
 def test_pgmorls_cost_is_quoted_per_environment():
     swimmer, halfcheetah = _cost_range("swimmer"), _cost_range("halfcheetah")
-    readme = _text("README.md")
-    assert f"{swimmer} times the wall time of one of the others on swimmer" in readme
-    assert f"{halfcheetah} times on halfcheetah" in readme
-    assert "12–13 times the wall time" not in readme
+    # the README quotes no results: they are in docs/results.md
+    readme, results = _text("README.md"), _text("docs/results.md")
+    assert f"{swimmer} times the wall time of one of the others on swimmer" in results
+    assert f"{halfcheetah} times on halfcheetah" in results
+    assert "12–13 times the wall time" not in readme + results
     assert f"could have run {halfcheetah} times its budget" in _text("docs/results.md")
 
 
@@ -64,9 +65,6 @@ def test_the_panels_top_group_is_counted_from_its_ranks():
     words = {7: "seven", 8: "eight", 9: "nine"}
     assert inside[-1][1] == "NSGA-II" and len(inside) == 8
     readme, results = _text("README.md"), _text("docs/results.md")
-    assert (
-        f"the first {words[len(inside)]}, NSGA-II eighth, within the critical difference" in readme
-    )
     assert f"the first {words[len(inside)]} are not separated" in results
     assert "first seven" not in readme and "first seven are not separated" not in results
 

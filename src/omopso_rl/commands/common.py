@@ -135,15 +135,24 @@ def add_setting_option(
     )
 
 
+def _json_or_text(value: str) -> object:
+    try:
+        return json.loads(value)
+    except (json.JSONDecodeError, RecursionError):
+        return value
+
+
 def key_value(text: str) -> tuple[str, object]:
-    """``"epsilon=0.01"`` -> ``("epsilon", 0.01)``; values parsed as JSON where they can be."""
+    """``"epsilon=0.01"`` -> ``("epsilon", 0.01)``; values parsed as JSON where they can be, and
+    a comma-separated value as a list of them, as in every other option: ``inertia=0.3,0.3``
+    is ``inertia=[0.3,0.3]``."""
     key, sep, value = text.partition("=")
     if not sep or not key.strip():
         raise argparse.ArgumentTypeError(f"expected KEY=VALUE, got {text!r}")
-    try:
-        return key.strip(), json.loads(value)
-    except (json.JSONDecodeError, RecursionError):
-        return key.strip(), value
+    parsed = _json_or_text(value)
+    if isinstance(parsed, str) and "," in value:
+        return key.strip(), [_json_or_text(item.strip()) for item in comma_items(value, "values")]
+    return key.strip(), parsed
 
 
 def add_workers_option(parser: argparse.ArgumentParser) -> None:

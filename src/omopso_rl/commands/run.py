@@ -11,7 +11,7 @@ from ..core.policies import ACTIVATIONS
 from ..core.run_settings import SETTINGS
 from ..evaluation import ENGINES
 from ..jobs.progress import RunProgress
-from ..run.folder import write_run
+from ..run.folder import LiveHistory, write_run
 from ..run.outputs import RUN_FOLDER, check_output
 from ..run.runner import RunSpec, draw_front
 from ..run.runner import run as run_spec
@@ -62,6 +62,13 @@ def add_parser(subparsers) -> None:
         "--force", action="store_true", help="replace an existing run folder (only a run folder)"
     )
     parser.add_argument("--quiet", action="store_true", help="no progress display")
+    parser.add_argument(
+        "--history",
+        default=None,
+        metavar="FILE",
+        help="write the run's history.csv to FILE as it goes, one row appended and flushed per "
+        "generation, to follow a long run with tail -f (default: none)",
+    )
     parser.set_defaults(handler=run)
 
 
@@ -78,12 +85,22 @@ def run(args: argparse.Namespace) -> int:
     spec.check_settings()
     if note:
         print(f"omopso-rl: note: {note}", file=sys.stderr)
-    progress = None if args.quiet else RunProgress(spec.generations + 1)
+    shown = None if args.quiet else RunProgress(spec.generations + 1)
+    live = None if args.history is None else LiveHistory(args.history)
+
+    def progress(row: dict) -> None:
+        if live is not None:
+            live(row)
+        if shown is not None:
+            shown(row)
+
     try:
-        record = run_spec(spec, progress=progress)
+        record = run_spec(spec, progress=None if shown is live is None else progress)
     finally:
-        if progress is not None:
-            progress.close()
+        if shown is not None:
+            shown.close()
+        if live is not None:
+            live.close()
     write_run(out, record, force=args.force, figure=draw_front)
     for warning in record.config.get("warnings", []):
         print(f"omopso-rl: warning: {warning}", file=sys.stderr)

@@ -12,6 +12,7 @@ from ..jobs.executors import check_reachable, require_ray
 from ..run.outputs import STUDY_FOLDER, check_output
 from ..study import (
     FAILURES_FILE,
+    SCHEMA,
     budget_table,
     check_reuse,
     load_study,
@@ -25,8 +26,10 @@ def _names(text: str) -> list[str]:
     return comma_items(text, "names")
 
 
-# The run settings that a study option overrides (declared with study_option).
-OVERRIDES = [setting for setting in SETTINGS.values() if setting.study_option]
+# The run settings that a study option overrides: every one of the study file's [run] table.
+OVERRIDES = [
+    setting for setting in SETTINGS.values() if setting.help and setting.name in SCHEMA["run"]
+]
 
 
 def add_parser(subparsers) -> None:

@@ -50,7 +50,7 @@ from ..core.policies import PolicySpec
 from ..core.run_settings import DEFAULTS, ENVIRONMENT_SETTINGS, RunDefinition
 from ..core.seeding import derive_seed, evaluation_seed
 from ..core.testproblems import TEST_PROBLEMS, TestProblem, is_test_problem
-from ..core.versions import installed_versions
+from ..core.versions import installed_versions, source_commit
 from ..evaluation import DEFAULT_ENGINE, EvaluationSettings, check_engine
 from ..evaluation.problem import MORLProblem
 from .config import new_config
@@ -301,6 +301,9 @@ def record(spec: RunSpec, result: SearchResult) -> RunRecord:
         "policy": None if result.policy is None else result.policy.to_dict(),
         **result.entries,
         "versions": {**package_versions(), **result.versions},
+        # the source's git commit, where the package runs from a checkout (never in a result
+        # file: config.json alone)
+        **({} if source_commit() is None else {"source": source_commit()}),
         **({} if result.warnings is None else {"warnings": result.warnings}),
         "evaluation_calls": result.evaluation_calls,
     }
