@@ -79,13 +79,15 @@ def run_study(
     out: str | Path,
     *,
     quiet: bool = True,
+    shard: tuple[int, int] | None = None,
     **overrides: Any,
 ) -> JobsResult:
     """Run the study file ``path`` into the study folder ``out`` (resuming it: runs already
     there are kept) and return its result (counts, completed runs, failures).
 
     ``overrides`` replace the file's settings by name, as the ``study`` command's options do
-    (``generations=2``, ``trials=1``, ``environments=["mo-swimmer-v5"]``, ...).
+    (``generations=2``, ``trials=1``, ``environments=["mo-swimmer-v5"]``, ...). ``shard = (i,
+    n)`` runs only shard ``i`` of ``n`` (docs/study.md, "A cluster without Ray").
     """
     known = {key for table in SCHEMA.values() for key in table}
     unknown = sorted(set(overrides) - known)
@@ -94,7 +96,7 @@ def run_study(
             f"unknown study setting {unknown[0]!r}; choose one of {', '.join(sorted(known))}"
         )
     loaded = load_study(path, {k: v for k, v in overrides.items() if v is not None})
-    return run_study_jobs(loaded, out, source=str(path), quiet=quiet)
+    return run_study_jobs(loaded, out, source=str(path), quiet=quiet, shard=shard)
 
 
 def write_report(study_folder: str | Path, out: str | Path, **options: Any) -> dict:

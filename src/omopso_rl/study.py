@@ -406,24 +406,40 @@ def run_study(
     executor=None,
     progress=None,
     reuse: Sequence[Path] = (),
+    shard: tuple[int, int] | None = None,
 ) -> jobs.JobsResult:
     """Run every job of ``study`` that has no run folder in ``out`` yet; write each as it ends
     (:func:`omopso_rl.jobs.service.run_folder`: one process at a time, the folder locked). A job whose
     run a study folder of ``reuse`` already holds, with the same settings and package
     versions, has that run copied instead of run again (its seed depends only on the study's
-    seed, environment, algorithm and trial)."""
+    seed, environment, algorithm and trial). ``shard = (i, n)`` runs only the jobs ``i``,
+    ``i + n``, ``i + 2n``, ... of the study's order (:func:`shard_jobs`): n such jobs, one per
+    shard, each into a folder of its own, make the whole study (docs/study.md, "A cluster
+    without Ray")."""
 
     def open_jobs(folder: Path) -> jobs.JobSet:
         opened = open_folder(study, folder, source)
+        chosen = shard_jobs(opened.jobs(), shard)
         return jobs.JobSet(
-            opened.jobs(),
+            chosen,
             opened.spec,
             Execution(opened.executor, opened.workers, opened.address),
             lambda: job_memory(opened),
             lambda job: job_entry(opened, job),
-            budget_order=budget_order(opened),
+            budget_order=[job for job in budget_order(opened) if job in chosen],
         )
 
     return jobs.run_folder(
         out, FOLDER, open_jobs, quiet=quiet, executor=executor, progress=progress, reuse=reuse
     )
+
+
+def shard_jobs(all_jobs: list[Job], shard: tuple[int, int] | None) -> list[Job]:
+    """The jobs of shard ``(i, n)``: every ``n``-th job of the study's order from the ``i``-th
+    (all of them without a shard); the ``n`` shards share out every job once."""
+    if shard is None:
+        return all_jobs
+    index, count = shard
+    if not (count >= 1 and 0 <= index < count):
+        raise UserError(f"shard {index}/{count}: expected I/N with 0 <= I < N")
+    return [job for k, job in enumerate(all_jobs) if k % count == index]

@@ -86,8 +86,29 @@ def add_parser(subparsers) -> None:
         "this study would make (the same environment, algorithm, trial, settings and job seed, "
         "made with the same package versions), instead of running them again; may be repeated",
     )
+    parser.add_argument(
+        "--shard",
+        type=shard_of,
+        default=None,
+        metavar="I/N",
+        help="run only shard I of N (jobs I, I+N, I+2N, ... of the study), e.g. one cluster job "
+        "per shard, each with its own --out; merge the shards' folders with --reuse "
+        "(docs/study.md, 'A cluster without Ray'; default: every job)",
+    )
     parser.add_argument("--quiet", action="store_true", help="no progress display")
     parser.set_defaults(handler=run)
+
+
+def shard_of(text: str) -> tuple[int, int]:
+    """``"2/8"`` -> ``(2, 8)``: shard 2 of 8 (shards counted from 0)."""
+    index, sep, count = text.partition("/")
+    try:
+        shard = (int(index), int(count))
+    except ValueError:
+        shard = None
+    if not sep or shard is None or not (shard[1] >= 1 and 0 <= shard[0] < shard[1]):
+        raise argparse.ArgumentTypeError(f"expected I/N with 0 <= I < N, got {text!r}")
+    return shard
 
 
 def run(args: argparse.Namespace) -> int:
@@ -109,7 +130,9 @@ def run(args: argparse.Namespace) -> int:
     if study.address is not None:  # before the folder is opened: nothing is written
         check_reachable(study.address)
     out = Path(args.out)
-    result = run_study(study, out, source=args.study_file, quiet=args.quiet, reuse=reuse)
+    result = run_study(
+        study, out, source=args.study_file, quiet=args.quiet, reuse=reuse, shard=args.shard
+    )
     if not result.completed and not result.failures:
         print(f"study {out} is complete: {result.total} runs, nothing to do")
     else:
