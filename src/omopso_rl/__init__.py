@@ -20,41 +20,59 @@ Every result of this package is in reward units, higher is better, except pymoo'
 Errors a user can fix are :class:`UserError`, one line.
 """
 
+from __future__ import annotations
+
+import importlib
 from importlib.metadata import PackageNotFoundError, version
+from typing import TYPE_CHECKING, Any
+
+from .core.moved import install as _install_moved_paths
+from .core.opengl import guard_mujoco_import
 
 try:
     __version__ = version("omopso-rl")
 except PackageNotFoundError:  # running from a source tree without installation
     __version__ = "0.0.0"
 
-from .core.opengl import import_mujoco  # noqa: E402
-
-import_mujoco()  # first, so that a MUJOCO_GL only drawing needs cannot stop the import
-
-from .algorithms.omopso import OMOPSO  # noqa: E402
-from .analysis.indicators import expected_utility, gd_plus, hypervolume, igd_plus  # noqa: E402
-from .api import hypervolume_at, run_study, train, write_report  # noqa: E402
-from .core.errors import UserError  # noqa: E402
-from .core.moved import install as _install_moved_paths  # noqa: E402
-from .evaluation import evaluate_policies  # noqa: E402
-from .evaluation.problem import make_problem  # noqa: E402
-from .run.runner import RunSpec  # noqa: E402
-from .run.trained import Episode, Policy, TrainedRun, evaluate_run, load_run  # noqa: E402
-
+# first, so that a MUJOCO_GL only drawing needs cannot stop MuJoCo's import, wherever it happens
+guard_mujoco_import()
 _install_moved_paths()  # old module paths (omopso_rl.runner, ...) import their new modules
+
+# The public names, each imported from its module when first used: importing the package (and
+# so `omopso-rl --help`) imports neither MuJoCo nor the numerical stack.
+_MODULES = {
+    "train": "api",
+    "run_study": "api",
+    "write_report": "api",
+    "hypervolume_at": "api",
+    "RunSpec": "run.runner",
+    "load_run": "run.trained",
+    "TrainedRun": "run.trained",
+    "Policy": "run.trained",
+    "Episode": "run.trained",
+    "evaluate_run": "run.trained",
+    "evaluate_policies": "evaluation",
+    "hypervolume": "analysis.indicators",
+    "igd_plus": "analysis.indicators",
+    "gd_plus": "analysis.indicators",
+    "expected_utility": "analysis.indicators",
+    "OMOPSO": "algorithms.omopso",
+    "make_problem": "evaluation.problem",
+    "UserError": "core.errors",
+}
 
 __all__ = [
     "train",
-    "RunSpec",
     "run_study",
     "write_report",
+    "hypervolume_at",
+    "RunSpec",
     "load_run",
     "TrainedRun",
     "Policy",
     "Episode",
     "evaluate_run",
     "evaluate_policies",
-    "hypervolume_at",
     "hypervolume",
     "igd_plus",
     "gd_plus",
@@ -64,3 +82,25 @@ __all__ = [
     "UserError",
     "__version__",
 ]
+
+if TYPE_CHECKING:  # what a type checker and an editor see
+    from .algorithms.omopso import OMOPSO
+    from .analysis.indicators import expected_utility, gd_plus, hypervolume, igd_plus
+    from .api import hypervolume_at, run_study, train, write_report
+    from .core.errors import UserError
+    from .evaluation import evaluate_policies
+    from .evaluation.problem import make_problem
+    from .run.runner import RunSpec
+    from .run.trained import Episode, Policy, TrainedRun, evaluate_run, load_run
+
+
+def __getattr__(name: str) -> Any:
+    if name not in _MODULES:
+        raise AttributeError(f"module 'omopso_rl' has no attribute {name!r}")
+    value = getattr(importlib.import_module(f"{__name__}.{_MODULES[name]}"), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted({*globals(), *__all__})

@@ -9,7 +9,6 @@ import sys
 from importlib import import_module
 
 from . import __version__
-from .commands.common import stop_on_sigterm
 from .core.errors import UserError
 
 COMMANDS = (
@@ -26,6 +25,20 @@ COMMANDS = (
 # the module of each sub-command by the name typed on the command line
 COMMAND_NAMES = {name.replace("_", "-"): name for name in COMMANDS}
 
+
+# Each sub-command's one line in ``omopso-rl --help``, which lists them without importing their
+# modules (and so without MuJoCo); tests/commands/test_syntax.py checks them against the modules.
+SUMMARIES = {
+    "run": "train a Pareto set of policies on one environment",
+    "evaluate": "re-evaluate the saved policies of a run folder",
+    "held_out": "re-evaluate the final set of existing run folders on held-out episodes",
+    "study": "run a whole comparison study (resumable)",
+    "sensitivity": "sensitivity analysis of an algorithm's hyper-parameters (resumable)",
+    "report": "indicators, Table 1, ranks and tests, figures and index.html of a study",
+    "stats": "average ranks, Friedman, Nemenyi and rank-sum tests of a long-form table",
+    "envs": "list the MO-Gymnasium environment ids",
+    "render": "render policies of a run folder as videos",
+}
 
 # One example per sub-command, shown at the end of its --help.
 EXAMPLES = {
@@ -59,13 +72,13 @@ class OneLineParser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
 
 
-def build_parser(command: str | None = None) -> argparse.ArgumentParser:
-    """The ``omopso-rl`` parser with every sub-command's options, or with only ``command``'s.
+def build_parser(command: str | None = None, every: bool = False) -> argparse.ArgumentParser:
+    """The ``omopso-rl`` parser with only ``command``'s options (``every``: all sub-commands').
 
     Each sub-command's module imports at its top what its handler runs (the report imports
     plotting, a study the job service), so a command line that names its sub-command loads
-    that module alone; the others are then entered by name only, which is all that parsing
-    that command line (and its errors) shows of them.
+    that module alone; the others are then entered by name and one-line summary only, which is
+    all that parsing that command line (and its errors, and ``omopso-rl --help``) shows of them.
     """
     parser = OneLineParser(
         prog="omopso-rl",
@@ -77,8 +90,8 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
     subparsers = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
     chosen = COMMAND_NAMES.get(command or "")
     for name in COMMANDS:
-        if chosen is not None and name != chosen:
-            subparsers.add_parser(name.replace("_", "-"))
+        if not every and name != chosen:
+            subparsers.add_parser(name.replace("_", "-"), help=SUMMARIES[name])
             continue
         try:
             module = import_module(f"omopso_rl.commands.{name}")
@@ -97,6 +110,10 @@ def main(argv: list[str] | None = None) -> int:
     # the sub-command when it comes first (else, e.g. with --help, every one is built)
     parser = build_parser(argv[0] if argv else None)
     args = parser.parse_args(argv)
+    # here, not at the top: the sub-commands' shared module imports the engines (MuJoCo), which
+    # `omopso-rl --help` and `--version` never need
+    from .commands.common import stop_on_sigterm
+
     try:
         # SIGTERM stops every command as Ctrl-C does: workers are ended, finished runs stay
         return int(stop_on_sigterm(lambda: args.handler(args)) or 0)

@@ -108,7 +108,7 @@ def _help(parser, command):
 
 
 def test_a_command_line_builds_only_its_sub_command_with_the_same_options():
-    everything = build_parser()
+    everything = build_parser(every=True)
     names = [a for a in everything._actions if isinstance(a, argparse._SubParsersAction)][0]
     for command in names.choices:
         alone = build_parser(command)
@@ -130,4 +130,5 @@ def test_a_sub_command_loads_only_what_it_runs():
         ).stdout.strip()
         for command in ("envs", "report", None)
     }
-    assert loaded == {"envs": "False", "report": "True", None: "True"}
+    # without a sub-command (omopso-rl --help) none is loaded: their summaries are the cli's
+    assert loaded == {"envs": "False", "report": "True", None: "False"}

@@ -4,11 +4,13 @@ study option, and an example at the end of each command's --help."""
 from __future__ import annotations
 
 import argparse
+import subprocess
+import sys
 
 import pytest
 
 from omopso_rl.algorithms.registry import make_algorithm
-from omopso_rl.cli import COMMANDS, EXAMPLES, build_parser
+from omopso_rl.cli import COMMANDS, EXAMPLES, SUMMARIES, build_parser
 from omopso_rl.commands.common import key_value
 from omopso_rl.core.run_settings import SETTINGS
 from omopso_rl.study import SCHEMA, build_study
@@ -79,3 +81,43 @@ def test_every_run_setting_shows_its_default(command, capsys):
         if setting.help and (command == "run" or setting.name in SCHEMA["run"]):
             assert setting.option in text
     assert text.count("(default:") >= len([s for s in SETTINGS.values() if s.help]) - 1
+
+
+def test_the_top_level_help_lists_the_modules_own_summaries():
+    everything = build_parser(every=True)
+    action = next(a for a in everything._actions if isinstance(a, argparse._SubParsersAction))
+    own = {choice.dest: choice.help for choice in action._choices_actions}
+    assert own == {name.replace("_", "-"): text for name, text in SUMMARIES.items()}
+
+
+def test_the_top_level_help_imports_no_mujoco():
+    probe = (
+        "import sys\nfrom omopso_rl.cli import main\ntry:\n    main(['--help'])\n"
+        "except SystemExit:\n    pass\nprint('mujoco' in sys.modules, 'numpy' in sys.modules)"
+    )
+    result = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True)
+    assert result.returncode == 0, result.stderr
+    lines = result.stdout.strip().splitlines()
+    assert "render policies of a run folder as videos" in result.stdout
+    assert lines[-1] == "False False"
+
+
+def test_renders_options_show_their_defaults(capsys):
+    with pytest.raises(SystemExit):
+        build_parser("render").parse_args(["render", "--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    for shown in ("per policy (default: 1)", "seed of the episodes (default: 0)", "(default: mp4)"):
+        assert shown in text
+
+
+def test_evaluates_episode_cap_says_it_is_the_runs(capsys):
+    with pytest.raises(SystemExit):
+        build_parser("evaluate").parse_args(["evaluate", "--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    assert "(default: the run's own cap, else the environment's time limit)" in text
+
+
+def test_one_episode_is_singular():
+    from omopso_rl.commands.common import counted
+
+    assert (counted(1, "episode"), counted(2, "episode")) == ("1 episode", "2 episodes")

@@ -94,13 +94,8 @@ def test_the_run_command_has_an_option_per_setting_with_its_default():
             assert options[name].default == setting.default, name
     args = run.parse_args(["--out", "x", "--hidden", "8,8", "--bounds=-2,2", "--gamma", "0.5"])
     assert (args.hidden, args.bounds, args.gamma) == ((8, 8), (-2.0, 2.0), 0.5)
-    assert {s.name for s in OVERRIDES} == {
-        "generations",
-        "episodes",
-        "max_episode_steps",
-        "engine",
-        "held_out_episodes",
-    }
+    # study overrides every setting of its file's [run] table (the job's own, seed, apart)
+    assert {s.name for s in OVERRIDES} == {n for n, s in SETTINGS.items() if s.help} - {"seed"}
 
 
 def test_a_setting_declared_later_is_recorded_only_away_from_its_default(monkeypatch):

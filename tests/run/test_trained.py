@@ -118,6 +118,12 @@ def test_hypervolume_at_a_reference_point():
         omopso_rl.hypervolume_at([[1.0, 2.0]], [0.0, 0.0, 0.0])
 
 
+def test_the_public_names_are_those_imported_when_used():
+    assert set(omopso_rl.__all__) == {*omopso_rl._MODULES, "__version__"}
+    with pytest.raises(AttributeError, match="no attribute 'nothing'"):
+        omopso_rl.nothing  # noqa: B018
+
+
 def test_the_public_names_have_docstrings():
     for name in omopso_rl.__all__:
         if name != "__version__":

@@ -21,6 +21,11 @@ from ..run.render import parse_size
 T = TypeVar("T")
 
 
+def counted(count: int, noun: str) -> str:
+    """``"1 episode"``, ``"2 episodes"``: a count and its noun, singular for one."""
+    return f"{count} {noun if count == 1 else noun + 's'}"
+
+
 def folder_path(text: str) -> str:
     """A folder given on the command line: an empty string is refused (it would mean ".")."""
     if not text.strip():
@@ -180,7 +185,8 @@ def add_engine_options(parser: argparse.ArgumentParser, max_steps_default=None) 
         "--max-episode-steps",
         type=setting_type(SETTINGS["max_episode_steps"]),
         default=max_steps_default,
-        help="cap every episode at N steps (default: the environment's time limit)",
+        help="cap every episode at N steps (default: the run's own cap, else the "
+        "environment's time limit)",
     )
 
 

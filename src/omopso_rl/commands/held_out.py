@@ -18,7 +18,7 @@ from ..run.held_out import DEFAULT_EPISODES, add_held_out
 from ..run.outputs import writing
 from ..run.runner import RunSpec
 from ..study import STUDY_FILE
-from .common import folder_path, positive_int
+from .common import counted, folder_path, positive_int
 
 
 def add_parser(subparsers) -> None:
@@ -142,7 +142,7 @@ def _add(args, root, folders, workers) -> int:
         else ""
     )
     print(
-        f"held-out returns over {args.episodes} episodes: {added} run(s) added, "
+        f"held-out returns over {counted(args.episodes, 'episode')}: {added} run(s) added, "
         f"{present} already had them{tests}, {len(failed)} failed"
     )
     if failed:

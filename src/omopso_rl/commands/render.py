@@ -24,16 +24,31 @@ def add_parser(subparsers) -> None:
     parser.add_argument(
         "run_dir", type=folder_path, metavar="RUN_DIR", help="a folder written by omopso-rl run"
     )
-    parser.add_argument("--out", required=True, help="folder to write the videos into")
+    parser.add_argument("--out", required=True, help="folder to write the videos into (required)")
     parser.add_argument(
         "--policies",
         default="extremes",
         help="extremes (the best on each objective, default), knee, all, or rows of front.csv "
         "such as 0,3,5",
     )
-    parser.add_argument("--episodes", type=positive_int, default=1, help="episodes per policy")
-    parser.add_argument("--seed", type=non_negative_int, default=0, help="seed of the episodes")
-    parser.add_argument("--format", choices=("mp4", "gif"), default="mp4", help="video format")
+    parser.add_argument(
+        "--episodes",
+        type=positive_int,
+        default=1,
+        help="episodes per policy (default: %(default)s)",
+    )
+    parser.add_argument(
+        "--seed",
+        type=non_negative_int,
+        default=0,
+        help="seed of the episodes (default: %(default)s)",
+    )
+    parser.add_argument(
+        "--format",
+        choices=("mp4", "gif"),
+        default="mp4",
+        help="video format (default: %(default)s)",
+    )
     parser.add_argument(
         "--size", type=frame_size, default=(320, 240), help="WIDTHxHEIGHT (default: 320x240)"
     )
@@ -56,7 +71,7 @@ def add_parser(subparsers) -> None:
         default=None,
         help="cap every episode at N steps (default: the run's own cap)",
     )
-    parser.add_argument("--quiet", action="store_true", help="no progress bar")
+    parser.add_argument("--quiet", action="store_true", help="no progress bar (default: shown)")
     parser.add_argument(
         "--force",
         action="store_true",

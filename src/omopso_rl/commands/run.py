@@ -15,7 +15,7 @@ from ..run.folder import LiveHistory, write_run
 from ..run.outputs import RUN_FOLDER, check_output
 from ..run.runner import RunSpec, draw_front
 from ..run.runner import run as run_spec
-from .common import add_setting_option, add_workers_option, key_value
+from .common import add_setting_option, add_workers_option, counted, key_value
 
 
 def registry_names() -> dict[str, tuple[list[str], bool]]:
@@ -113,7 +113,8 @@ def run(args: argparse.Namespace) -> int:
     held_out = record.config.get("held_out")
     if held_out:
         print(
-            f"held-out returns of the front: {held_out['episodes']} episodes per policy, "
+            f"held-out returns of the front: {counted(held_out['episodes'], 'episode')} per "
+            "policy, "
             f"{held_out['steps']} steps (not part of the budget), in {out / 'held_out.csv'}"
         )
     return 0

@@ -13,11 +13,14 @@ imported.
 
 from __future__ import annotations
 
+import contextlib
 import ctypes.util
 import importlib
+import importlib.abc
 import os
 import platform
 import sys
+from collections.abc import Iterator
 
 from .errors import UserError
 
@@ -70,17 +73,66 @@ def import_mujoco() -> None:
     """
     if "mujoco" in sys.modules:
         return
+    with _gl_set_aside():
+        importlib.import_module("mujoco")
+
+
+@contextlib.contextmanager
+def _gl_set_aside() -> Iterator[None]:
+    """``MUJOCO_GL`` taken out of the environment for the block where MuJoCo would refuse it."""
     backend = _requested_gl()
     unknown = backend not in _MUJOCO_GL_VALUES
     missing = backend in HEADLESS_GL and ctypes.util.find_library(HEADLESS_GL[backend][0]) is None
     if "MUJOCO_GL" not in os.environ or not (unknown or missing):
-        importlib.import_module("mujoco")
+        yield
         return
     value = os.environ.pop("MUJOCO_GL")
     try:
-        importlib.import_module("mujoco")
+        yield
     finally:
         os.environ["MUJOCO_GL"] = value
+
+
+class _SetAsideLoader(importlib.abc.Loader):
+    """MuJoCo's own loader, run with ``MUJOCO_GL`` set aside where MuJoCo would refuse it."""
+
+    def __init__(self, loader: importlib.abc.Loader) -> None:
+        self.loader = loader
+
+    def create_module(self, spec):
+        return self.loader.create_module(spec)
+
+    def exec_module(self, module) -> None:
+        module.__loader__ = module.__spec__.loader = self.loader  # MuJoCo's, as without us
+        with _gl_set_aside():
+            self.loader.exec_module(module)
+
+
+class _MuJoCoFinder(importlib.abc.MetaPathFinder):
+    """Finds ``mujoco`` as the other finders do, and loads it with :class:`_SetAsideLoader`."""
+
+    def find_spec(self, name, path=None, target=None):
+        if name != "mujoco":
+            return None
+        for finder in sys.meta_path:
+            if finder is self or not hasattr(finder, "find_spec"):
+                continue
+            spec = finder.find_spec(name, path, target)
+            if spec is not None:
+                if spec.loader is not None:
+                    spec.loader = _SetAsideLoader(spec.loader)
+                return spec
+        return None
+
+
+def guard_mujoco_import() -> None:
+    """Make every later import of MuJoCo, wherever it happens (this package's modules,
+    Gymnasium's environments), an :func:`import_mujoco`: the package's ``__init__`` calls it,
+    so that importing the package imports no MuJoCo (``omopso-rl --help`` stays fast) and a
+    ``MUJOCO_GL`` only drawing needs still cannot stop the import."""
+    if "mujoco" in sys.modules or any(isinstance(f, _MuJoCoFinder) for f in sys.meta_path):
+        return
+    sys.meta_path.insert(0, _MuJoCoFinder())
 
 
 def use_headless_gl() -> str:

@@ -47,8 +47,9 @@ class Setting:
     names of the registry that owns the value (filled in by the command). ``shown`` is the
     default as the help writes it (None: the default itself). ``optional``: None is a value
     too (``shown`` says what it means). ``table``: a key of a study's ``[run]`` table (else
-    a job's own: its seed, its workers, ...). ``study_option``: also a ``study`` option that
-    overrides the file.
+    a job's own: its seed, its workers, ...). ``study_option``: kept for settings declared
+    with it; every setting of a study's ``[run]`` table is a ``study`` option that overrides
+    the file.
     """
 
     kind: str

@@ -365,7 +365,8 @@ def render_run(
         stride = frame_stride(env_fps, rendering.fps, rendering.fmt)
         fps = env_fps / stride
         videos = []
-        desc = f"render {record.env_id} {config.get('algorithm')} trial {config.get('trial')}"
+        trial = "" if config.get("trial") is None else f" trial {config.get('trial')}"
+        desc = f"render {record.env_id} {config.get('algorithm')}{trial}"
         bar = _progress(len(indices) * rendering.episodes, progress, desc)
         try:
             for i in indices:
