@@ -18,7 +18,7 @@ from ..run.held_out import DEFAULT_EPISODES, DISCOUNT, add_held_out, check_disco
 from ..run.outputs import writing
 from ..run.runner import RunSpec
 from ..study import STUDY_FILE
-from .common import folder_path, positive_int
+from .common import counted, folder_path, positive_int
 
 
 def add_parser(subparsers) -> None:
@@ -157,8 +157,8 @@ def _add(args, root, folders, workers) -> int:
         else ""
     )
     print(
-        f"held-out returns over {args.episodes} episodes (and discounted with gamma "
-        f"{args.gamma:g}): {added} run(s) added, "
+        f"held-out returns over {counted(args.episodes, 'episode')} (and discounted with "
+        f"gamma {args.gamma:g}): {added} run(s) added, "
         f"{present} already had them{tests}, {len(failed)} failed"
     )
     if failed:
