@@ -103,8 +103,9 @@ def cases():
 
 
 def test_every_file_of_a_run_folder_is_fuzzed(run_folder):
-    """The cases cover every file a run writes (front.png is a picture, never read back)."""
-    assert {p.name for p in run_folder.iterdir()} == {*READ_FILES, "front.png"}
+    """The cases cover every file a run writes (front.png is a picture and diagnostics.csv a
+    record for the reader, neither read back)."""
+    assert {p.name for p in run_folder.iterdir()} == {*READ_FILES, "front.png", "diagnostics.csv"}
 
 
 @pytest.mark.parametrize("name, damage", list(cases()))
@@ -141,9 +142,12 @@ def test_a_damaged_file_is_named_in_one_line(run_folder, tmp_path, capsys, name,
     assert not (tmp_path / "videos").exists()
 
 
-def test_a_damaged_picture_is_not_read(run_folder, tmp_path):
+@pytest.mark.parametrize("name", ["front.png", "diagnostics.csv"])
+def test_a_damaged_picture_or_diagnostics_file_is_not_read(run_folder, tmp_path, name):
     folder = shutil.copytree(run_folder, tmp_path / "run")
-    (folder / "front.png").write_bytes(b"\x89PNG truncated")
+    (folder / name).write_bytes(b"\x89PNG truncated\xff")
+    assert load_run(folder).env_id == "stub-continuous-v0"
+    (folder / name).unlink()  # and a folder written before it existed loads as well
     assert load_run(folder).env_id == "stub-continuous-v0"
 
 
