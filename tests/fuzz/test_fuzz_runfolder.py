@@ -87,6 +87,7 @@ READ_FILES = (
     "history.csv",
     "history_fronts.csv",
     "held_out.csv",
+    "held_out_discounted.csv",
 )
 # the text files whose encoding can be wrong (policies.npz is binary: its damages are the
 # truncation and the header)
@@ -102,8 +103,9 @@ def cases():
 
 
 def test_every_file_of_a_run_folder_is_fuzzed(run_folder):
-    """The cases cover every file a run writes (front.png is a picture, never read back)."""
-    assert {p.name for p in run_folder.iterdir()} == {*READ_FILES, "front.png"}
+    """The cases cover every file a run writes (front.png is a picture and diagnostics.csv a
+    record for the reader, neither read back)."""
+    assert {p.name for p in run_folder.iterdir()} == {*READ_FILES, "front.png", "diagnostics.csv"}
 
 
 @pytest.mark.parametrize("name, damage", list(cases()))
@@ -117,7 +119,12 @@ def test_a_damaged_file_is_named_in_one_line(run_folder, tmp_path, capsys, name,
     assert "\n" not in message
     assert str(folder) in message and name in message, message
     assert "pickle" not in message.lower()
-    if damage == "wrong header" and name in ("history.csv", "history_fronts.csv", "held_out.csv"):
+    if damage == "wrong header" and name in (
+        "history.csv",
+        "history_fronts.csv",
+        "held_out.csv",
+        "held_out_discounted.csv",
+    ):
         assert "expected" in message and "renamed" in message, message
     if damage == "byte-order mark":
         assert "byte-order mark" in message, message
@@ -135,9 +142,12 @@ def test_a_damaged_file_is_named_in_one_line(run_folder, tmp_path, capsys, name,
     assert not (tmp_path / "videos").exists()
 
 
-def test_a_damaged_picture_is_not_read(run_folder, tmp_path):
+@pytest.mark.parametrize("name", ["front.png", "diagnostics.csv"])
+def test_a_damaged_picture_or_diagnostics_file_is_not_read(run_folder, tmp_path, name):
     folder = shutil.copytree(run_folder, tmp_path / "run")
-    (folder / "front.png").write_bytes(b"\x89PNG truncated")
+    (folder / name).write_bytes(b"\x89PNG truncated\xff")
+    assert load_run(folder).env_id == "stub-continuous-v0"
+    (folder / name).unlink()  # and a folder written before it existed loads as well
     assert load_run(folder).env_id == "stub-continuous-v0"
 
 
@@ -173,8 +183,8 @@ def study(tmp_path_factory):
 TRIAL = Path("runs") / "zdt1" / "spea2" / "trial_01"
 
 
-# a test problem's run (the study's) has no held_out.csv
-@pytest.mark.parametrize("name, damage", [c for c in cases() if c[0] != "held_out.csv"])
+# a test problem's run (the study's) has no held_out.csv nor held_out_discounted.csv
+@pytest.mark.parametrize("name, damage", [c for c in cases() if not c[0].startswith("held_out")])
 def test_the_report_names_the_damaged_file_of_the_run_it_skips(study, tmp_path, name, damage):
     from omopso_rl.report.loading import load_results
 

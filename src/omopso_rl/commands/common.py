@@ -21,6 +21,11 @@ from ..run.render import parse_size
 T = TypeVar("T")
 
 
+def counted(count: int, noun: str) -> str:
+    """``"1 episode"``, ``"2 episodes"``: a count and its noun, singular for one."""
+    return f"{count} {noun if count == 1 else noun + 's'}"
+
+
 def folder_path(text: str) -> str:
     """A folder given on the command line: an empty string is refused (it would mean ".")."""
     if not text.strip():
@@ -135,15 +140,24 @@ def add_setting_option(
     )
 
 
+def _json_or_text(value: str) -> object:
+    try:
+        return json.loads(value)
+    except (json.JSONDecodeError, RecursionError):
+        return value
+
+
 def key_value(text: str) -> tuple[str, object]:
-    """``"epsilon=0.01"`` -> ``("epsilon", 0.01)``; values parsed as JSON where they can be."""
+    """``"epsilon=0.01"`` -> ``("epsilon", 0.01)``; values parsed as JSON where they can be, and
+    a comma-separated value as a list of them, as in every other option: ``inertia=0.3,0.3``
+    is ``inertia=[0.3,0.3]``."""
     key, sep, value = text.partition("=")
     if not sep or not key.strip():
         raise argparse.ArgumentTypeError(f"expected KEY=VALUE, got {text!r}")
-    try:
-        return key.strip(), json.loads(value)
-    except (json.JSONDecodeError, RecursionError):
-        return key.strip(), value
+    parsed = _json_or_text(value)
+    if isinstance(parsed, str) and "," in value:
+        return key.strip(), [_json_or_text(item.strip()) for item in comma_items(value, "values")]
+    return key.strip(), parsed
 
 
 def add_workers_option(parser: argparse.ArgumentParser) -> None:
@@ -171,7 +185,8 @@ def add_engine_options(parser: argparse.ArgumentParser, max_steps_default=None) 
         "--max-episode-steps",
         type=setting_type(SETTINGS["max_episode_steps"]),
         default=max_steps_default,
-        help="cap every episode at N steps (default: the environment's time limit)",
+        help="cap every episode at N steps (default: the run's own cap, else the "
+        "environment's time limit)",
     )
 
 

@@ -14,18 +14,20 @@ from ..core.memory import check_memory
 from ..jobs.locks import DirectoryLock
 from ..jobs.service import FolderLock, amend_identity, stored_identity
 from ..run.folder import find_runs, load_run
-from ..run.held_out import DEFAULT_EPISODES, add_held_out
+from ..run.held_out import DEFAULT_EPISODES, DISCOUNT, add_held_out, check_discount
 from ..run.outputs import writing
 from ..run.runner import RunSpec
 from ..study import STUDY_FILE
-from .common import folder_path, positive_int
+from .common import counted, folder_path, positive_int
 
 HELP = "re-evaluate the final set of existing run folders on held-out episodes"
 DESCRIPTION = (
     "For every run folder under RESULTS_DIR (a study folder, or one run folder) "
     "that has no held-out returns over --episodes episodes yet, evaluate the policies of "
     "its front on held-out episodes and write held_out.csv, exactly as a run does after "
-    "its search (see docs/run-folder.md). Resumable: folders already done are skipped."
+    "its search (see docs/run-folder.md), and their gamma-discounted returns in "
+    "held_out_discounted.csv; a folder whose held-out returns predate the discounted ones "
+    "gets those of the same episodes. Resumable: folders already done are skipped."
 )
 
 
@@ -38,6 +40,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         type=positive_int,
         default=DEFAULT_EPISODES,
         help=f"held-out episodes per policy (default: {DEFAULT_EPISODES})",
+    )
+    parser.add_argument(
+        "--gamma",
+        type=float,
+        default=DISCOUNT,
+        help="the discount factor of the discounted held-out returns, in (0, 1] "
+        f"(default: {DISCOUNT}, the morl-baselines protocol's)",
     )
     parser.add_argument(
         "--workers",
@@ -56,6 +65,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     root = Path(args.results_dir)
+    check_discount(args.gamma)
     if not root.is_dir():
         raise UserError(f"{root}: no such directory")
     folders = find_runs(root)
@@ -125,7 +135,12 @@ def _add(args, root, folders, workers) -> int:
                     not_applicable += 1
                     continue
                 done = add_held_out(
-                    folder, args.episodes, workers=workers, force=args.force, record=record
+                    folder,
+                    args.episodes,
+                    workers=workers,
+                    force=args.force,
+                    record=record,
+                    discount=args.gamma,
                 )
             if done:
                 added += 1
@@ -141,7 +156,8 @@ def _add(args, root, folders, workers) -> int:
         else ""
     )
     print(
-        f"held-out returns over {args.episodes} episodes: {added} run(s) added, "
+        f"held-out returns over {counted(args.episodes, 'episode')} (and discounted with "
+        f"gamma {args.gamma:g}): {added} run(s) added, "
         f"{present} already had them{tests}, {len(failed)} failed"
     )
     if failed:

@@ -13,6 +13,7 @@ from .compute import BAND, CENTRE, FRONT_SOURCE
 from .figures import FIGURES
 from .interactive import PLAYER_SCRIPT, PLOTLY_JS, caption, clip_note
 from .loading import safe_name
+from .protocol_table import PROTOCOL_FILE, protocol_html
 from .provenance import BUDGETS_FILE, PROVENANCE_FILE, provenance_html
 from .tables import (
     design_sentence,
@@ -287,6 +288,8 @@ def write_index(
         parts.append(scroll(reference_tests_html(summary)))
     parts += _panels("cd", figures)
     parts.append(utility_html(summary))
+    if "protocol" in summary:
+        parts.append(protocol_html(summary["protocol"], summary.get("protocol_table", [])))
     links = [
         "summary.json",
         "final_indicators.csv",
@@ -299,6 +302,7 @@ def write_index(
         "run_costs.md",
         *([f"{ROUNDS_FILE}.md"] if summary.get("pgmorl_rounds") else []),
         "ranks.md",
+        *([PROTOCOL_FILE] if "protocol" in summary else []),
         PROVENANCE_FILE,
         *([BUDGETS_FILE] if provenance and provenance.get("budgets_file") else []),
         *(UTILITY_FILES if summary.get("utility") else ()),

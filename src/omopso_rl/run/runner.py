@@ -50,7 +50,7 @@ from ..core.policies import PolicySpec
 from ..core.run_settings import DEFAULTS, ENVIRONMENT_SETTINGS, RunDefinition
 from ..core.seeding import derive_seed, evaluation_seed
 from ..core.testproblems import TEST_PROBLEMS, TestProblem, is_test_problem
-from ..core.versions import installed_versions
+from ..core.versions import installed_versions, source_commit
 from ..evaluation import DEFAULT_ENGINE, EvaluationSettings, check_engine
 from ..evaluation.problem import MORLProblem
 from .config import new_config
@@ -300,6 +300,9 @@ def record(spec: RunSpec, result: SearchResult) -> RunRecord:
         "policy": None if result.policy is None else result.policy.to_dict(),
         **result.entries,
         "versions": {**package_versions(), **result.versions},
+        # the source's git commit, where the package runs from a checkout (never in a result
+        # file: config.json alone)
+        **({} if source_commit() is None else {"source": source_commit()}),
         **({} if result.warnings is None else {"warnings": result.warnings}),
         "evaluation_calls": result.evaluation_calls,
     }
@@ -313,7 +316,7 @@ def record(spec: RunSpec, result: SearchResult) -> RunRecord:
         for key in NOT_FOR_TEST_PROBLEMS:
             config.pop(key, None)
         config["objective_sense"] = "minimise"
-    held_out = None
+    held_out = discounted = None
     if spec.held_out_episodes and result.evaluation is not None:
         evaluated = evaluate_held_out(
             result.evaluation,
@@ -324,7 +327,7 @@ def record(spec: RunSpec, result: SearchResult) -> RunRecord:
             avoid_calls=avoided_calls(spec, result.evaluation_calls),
         )
         config = place_held_out(config, evaluated.info)
-        held_out = evaluated.returns
+        held_out, discounted = evaluated.returns, evaluated.discounted
     return RunRecord(
         config=config,
         objective_names=result.objective_names,
@@ -334,6 +337,7 @@ def record(spec: RunSpec, result: SearchResult) -> RunRecord:
         history=result.history,
         history_fronts=result.history_fronts,
         held_out=held_out,
+        held_out_discounted=discounted,
         diagnostics=result.diagnostics,
     )
 
