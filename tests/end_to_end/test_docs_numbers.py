@@ -376,13 +376,12 @@ def test_the_panels_winners_and_significant_differences():
 
 
 def test_the_panels_ranks_costs_and_early_generations():
-    results, readme = _text("docs/results.md"), _text("README.md")
+    results = _text("docs/results.md")  # the README quotes no results (its first test)
     ranks = _pooled_ranks("panel")
     order = sorted(ranks, key=ranks.get)
     assert order[:4] == ["omopso-plus", "cmopso", "omopso", "spea2"]
     spread = ranks["spea2"] - ranks["omopso-plus"]
     assert f"(4.24) are within {spread:.2f} of it" in results
-    assert f"CMOPSO, OMOPSO-RL and SPEA2 are within {spread:.2f} of it" in readme
     assert (
         order.index("mopso-cd") == 8
         and "MOPSO-CD, the other swarm pymoo ships, is ninth of eleven" in results
@@ -611,7 +610,7 @@ def test_the_swimmer_reading_at_pgmorls_schedule():
 
 
 def test_the_halfcheetah_reading_at_pgmorls_schedule():
-    results, readme = _text("docs/results.md"), _text("README.md")
+    results = _text("docs/results.md")
     study, env = "pgmorl-paper-halfcheetah-study", "mo-halfcheetah-v5"
     pgmorl = _forward_maxima(study, env, "pgmorl")
     quoted = ", ".join(f"{v:,.0f}" for v in pgmorl)
@@ -622,8 +621,6 @@ def test_the_halfcheetah_reading_at_pgmorls_schedule():
     }
     everything = [v for values in others.values() for v in values]
     assert f"fastest reach {min(everything):,.0f}–{max(everything):,.0f}" in results
-    assert f"where no other run passes {max(everything):,.0f}" in readme
-    assert f"return of {min(pgmorl):,.0f}–{max(pgmorl):,.0f} where" in readme
     reach = {a: [v for v in values if v >= min(pgmorl)] for a, values in others.items()}
     assert {a for a, v in reach.items() if v} == {"omopso-plus", "agemoea2"}
     assert len(reach["omopso-plus"]) == 4 and len(reach["agemoea2"]) == 2
@@ -648,7 +645,6 @@ def test_the_halfcheetah_reading_at_pgmorls_schedule():
     )
     warm_up = 4_052_160 / 5_100_000
     assert f"({round(100 * warm_up)} % of the budget)" in results
-    assert f"({round(100 * warm_up)} % of the budget)" in readme
 
 
 # --- paired against unpaired trials ----------------------------------------------------------

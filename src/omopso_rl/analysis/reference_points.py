@@ -13,7 +13,8 @@ family, with its source:
   the registered horizon, energy at ``-sum(max(|low|, |high|)^2)`` per step and every other
   objective at -10 per step, so that no policy falls below it;
 - ``any``: a test problem (no episodes, no discount): 1.1 times the nadir of its Pareto
-  front, negated as its objectives are.
+  front (for ``bnh`` and ``srn``, whose ideal is not at 0, the nadir + 0.1 × the front's
+  range), negated as its objectives are.
 
 The rule for an environment id the table does not hold (:func:`rule_point`): -100 per
 objective for discounted returns (the morl-baselines rule), and -10 per step per objective over
