@@ -45,7 +45,7 @@ EXAMPLES = {
     "run": "omopso-rl run --env mo-swimmer-v5 --generations 10 --bounds -2,2 "
     "--option inertia=0.3,0.3 --out runs/swimmer",
     "evaluate": "omopso-rl evaluate runs/swimmer --episodes 10 --seed 1 --out swimmer-eval.csv",
-    "held_out": "omopso-rl held-out results/quick --episodes 10",
+    "held_out": "omopso-rl held-out results/quick --held-out-episodes 10",
     "study": "omopso-rl study studies/quick.toml --out results/quick --generations 2 "
     "--pop-size 6 --bounds -2,2",
     "sensitivity": "omopso-rl sensitivity studies/sensitivity.toml --out results/sensitivity",

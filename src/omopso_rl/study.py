@@ -65,6 +65,10 @@ SCHEMA: dict[str, dict[str, tuple[tuple[type, ...], str]]] = {
     },
 }
 SECTIONS = (*SCHEMA, "algorithm_options")
+# ``evaluations``: a run's budget in evaluations instead of ``generations``, as in a
+# sensitivity file: the generations are ``evaluations // pop_size - 1`` (docs/study.md).
+BUDGET_KEY = {"evaluations": (_INT, "an integer")}
+RUN_TABLE = {**SCHEMA["run"], **BUDGET_KEY}
 
 
 @dataclass(frozen=True)
@@ -180,7 +184,7 @@ def check_algorithm_options(source: str, options) -> None:
 def parse_study(text: str, source: str = "study file") -> dict:
     """The tables of a study file, checked for unknown sections, unknown keys and types."""
     data = load_toml(text, source, SECTIONS)
-    for section, schema in SCHEMA.items():
+    for section, schema in {**SCHEMA, "run": RUN_TABLE}.items():
         check_table(source, section, data.get(section, {}), schema)
     check_algorithm_options(source, data.get("algorithm_options", {}))
     return data
@@ -191,7 +195,13 @@ def build_study(data: dict, source: str = "study file", overrides: dict | None =
     head = dict(data.get("study", {}))
     run = dict(data.get("run", {}))
     execution = dict(data.get("execution", {}))
-    for key, value in (overrides or {}).items():
+    overrides = dict(overrides or {})
+    given_options = overrides.pop("algorithm_options", None) or []
+    options = _with_options(data.get("algorithm_options", {}), given_options)
+    optioned = {algorithm for (algorithm, _), _ in given_options}
+    if overrides.get("generations") is not None:  # the command line's budget replaces the file's
+        run.pop("evaluations", None)
+    for key, value in overrides.items():
         if value is None:
             continue
         section = next(s for s in SCHEMA if key in SCHEMA[s])
@@ -222,13 +232,19 @@ def build_study(data: dict, source: str = "study file", overrides: dict | None =
         raise UserError(f"{source}: study.trials must be at least 1, got {head['trials']}")
     if head["seed"] < 0:
         raise UserError(f"{source}: study.seed must be non-negative, got {head['seed']}")
+    run = _budget(run, source)
     try:
         settings = checked(run, "run")
     except UserError as error:
         raise UserError(f"{source}: {error}") from None
     engine = run.get("engine")
     executor, workers = check_execution(source, execution)
-    options = data.get("algorithm_options", {})
+    for name in options:
+        if name not in algorithms and name in optioned:
+            raise UserError(
+                f"--option {name}.KEY=VALUE: {name} is not an algorithm of this study "
+                f"({', '.join(algorithms)})"
+            )
     unused = [name for name in options if name not in algorithms]
     if unused:
         print(
@@ -253,6 +269,40 @@ def build_study(data: dict, source: str = "study file", overrides: dict | None =
     )
     _check_run_settings(study, source)
     return study
+
+
+def _with_options(options: dict, given: list | None) -> dict:
+    """The file's ``[algorithm_options]`` with the ``--option ALGORITHM.KEY=VALUE`` of the
+    command line (``((algorithm, key), value)`` pairs) over them."""
+    merged = {
+        name: dict(table) if isinstance(table, dict) else table for name, table in options.items()
+    }
+    for (algorithm, key), value in given or ():
+        table = merged.setdefault(algorithm, {})
+        if isinstance(table, dict):
+            table[key] = value
+    return merged
+
+
+def _budget(run: dict, source: str) -> dict:
+    """The ``[run]`` table with a budget ``evaluations`` turned into its generations: as many
+    after the initial population as fit (``evaluations // pop_size - 1``, as a sensitivity
+    file's); both given is a mistake."""
+    if "evaluations" not in run:
+        return run
+    run = dict(run)
+    evaluations = run.pop("evaluations")
+    if "generations" in run:
+        raise UserError(f"{source}: [run] gives both generations and evaluations; choose one")
+    pop_size = run.get("pop_size", RUN_SETTINGS["pop_size"].default)
+    if not isinstance(pop_size, int) or isinstance(pop_size, bool):
+        return run  # its own check says what is wrong with it
+    if evaluations < pop_size:
+        raise UserError(
+            f"{source}: run.evaluations must be at least pop_size ({pop_size}, the initial "
+            f"population), got {evaluations}"
+        )
+    return {**run, "generations": evaluations // pop_size - 1}
 
 
 # Driver memory per job of a study (its Job, RunSpec and bookkeeping), for the size check.

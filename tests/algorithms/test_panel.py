@@ -307,7 +307,7 @@ def test_a_sensitivity_analysis_takes_the_panels_options(tmp_path):
 
     path = tmp_path / "panel.toml"
     path.write_text(
-        "[sensitivity]\nseed = 1\nalgorithms = ['cmaes-ws', 'como-cmaes']\nproblems = ['zdt1']\n"
+        "[sensitivity]\nseed = 1\nalgorithms = ['cmaes-ws', 'como-cmaes']\nenvironments = ['zdt1']\n"
         "method = 'morris'\ntrajectories = 2\nlevels = 4\nreplicates = 1\n"
         "[run]\nevaluations = 60\n[parameters]\npop_size = [6, 12]\nsigma0 = [0.05, 0.5]\n"
     )

@@ -142,8 +142,8 @@ def test_a_saved_normalised_policy_reloaded_in_a_fresh_process_gives_its_held_ou
     np.testing.assert_array_equal(again, record.held_out)
     # held-out again (another number of episodes, then the run's own) gives the same bytes
     before = (run / "held_out.csv").read_bytes()
-    assert main(["held-out", str(run), "--episodes", "2", "--force"]) == 0
-    assert main(["held-out", str(run), "--episodes", "3", "--force"]) == 0
+    assert main(["held-out", str(run), "--held-out-episodes", "2", "--force"]) == 0
+    assert main(["held-out", str(run), "--held-out-episodes", "3", "--force"]) == 0
     assert (run / "held_out.csv").read_bytes() == before
     # the run's statistics are its states', floored; its front in the environment's units
     d = record.policy.obs_dim

@@ -53,7 +53,7 @@ SENSITIVITY = """
 name = "faults"
 seed = 3
 algorithms = ["omopso"]
-problems = ["zdt1"]
+environments = ["zdt1"]
 trajectories = 2
 
 [run]
@@ -343,7 +343,7 @@ def test_held_out_over_other_episodes_is_the_studys_identity_after(tmp_path, cap
     assert run_study(load_study(source), out, executor=SerialExecutor(), quiet=True).ok
     identity = json.loads((out / STUDY_FILE).read_text())["identity"]
     assert identity["held_out_episodes"] == 2
-    code, _, err = cli(capsys, "held-out", out, "--force", "--episodes", "3", "--quiet")
+    code, _, err = cli(capsys, "held-out", out, "--force", "--held-out-episodes", "3", "--quiet")
     assert code == 0, err
     stored = json.loads((out / STUDY_FILE).read_text())
     assert stored["identity"]["held_out_episodes"] == 3

@@ -936,7 +936,7 @@ def test_non_finite_values_in_a_run_folder_are_refused(tmp_path, capsys, run_fol
     code, _, err = cli(capsys, "evaluate", folder, "--episodes", "1")
     assert_one_line_error(code, err, "corrupt run folder", fragment)
     before = sorted(p.name for p in folder.iterdir())
-    code, _, err = cli(capsys, "held-out", folder, "--episodes", "1", "--force", "--quiet")
+    code, _, err = cli(capsys, "held-out", folder, "--held-out-episodes", "1", "--force", "--quiet")
     assert code == 1 and "Traceback" not in err
     assert fragment in err.splitlines()[0]
     assert sorted(p.name for p in folder.iterdir()) == before  # nothing written

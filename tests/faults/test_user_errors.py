@@ -344,7 +344,9 @@ def test_a_policies_file_that_is_no_archive_is_said_so(folders, tmp_path, capsys
         assert code == 2
         line = one_line(err, "policies.npz", "not an .npz archive")
         assert "pickle" not in line.lower()
-    code, out, err = cli(capsys, "held-out", folder, "--episodes", "3", "--force", "--quiet")
+    code, out, err = cli(
+        capsys, "held-out", folder, "--held-out-episodes", "3", "--force", "--quiet"
+    )
     assert code == 1 and "not an .npz archive" in err and "pickle" not in err.lower()
     assert "Traceback" not in err
 
@@ -394,7 +396,7 @@ def test_a_study_of_an_unknown_format_is_refused(small_study, tmp_path, capsys, 
     assert code == 2
     one_line(err, "study.json", "format")
     assert not (tmp_path / "r").exists()
-    code, _, err = cli(capsys, "held-out", copy, "--episodes", "2", "--quiet")
+    code, _, err = cli(capsys, "held-out", copy, "--held-out-episodes", "2", "--quiet")
     assert code == 2
     one_line(err, "study.json", "format")
     assert {p: p.read_bytes() for p in copy.rglob("*") if p.is_file()} == before
@@ -431,12 +433,16 @@ def test_held_out_on_a_run_folder_in_use_is_refused(folders, tmp_path, capsys):
     folder = _copy(folders / "env", tmp_path / "run")
     before = (folder / "held_out.csv").read_bytes()
     with DirectoryLock(folder, "held-out evaluation"):
-        code, out, err = cli(capsys, "held-out", folder, "--episodes", "3", "--force", "--quiet")
+        code, out, err = cli(
+            capsys, "held-out", folder, "--held-out-episodes", "3", "--force", "--quiet"
+        )
     assert code == 1
     assert "is in use by another omopso-rl process" in err and "Traceback" not in err
     assert "0 run(s) added" in out
     assert (folder / "held_out.csv").read_bytes() == before
-    code, out, err = cli(capsys, "held-out", folder, "--episodes", "3", "--force", "--quiet")
+    code, out, err = cli(
+        capsys, "held-out", folder, "--held-out-episodes", "3", "--force", "--quiet"
+    )
     assert code == 0, err
     assert load_run(folder).config["held_out"]["episodes"] == 3
 
@@ -450,7 +456,7 @@ def test_held_out_inside_a_study_another_process_holds_is_refused(
     study, _ = small_study
     copy = _copy(study, tmp_path / "copy")
     with FolderLock(copy, kind="study"):
-        code, _, err = cli(capsys, "held-out", copy / inside, "--episodes", "2", "--quiet")
+        code, _, err = cli(capsys, "held-out", copy / inside, "--held-out-episodes", "2", "--quiet")
     assert code == 2
     one_line(err, str(copy), "is in use by another omopso-rl process")
 
@@ -479,7 +485,7 @@ def test_held_out_rechecks_force_before_writing(folders, tmp_path, monkeypatch):
 
 def test_held_out_on_test_problem_runs_says_they_do_not_apply(folders, tmp_path, capsys):
     folder = _copy(folders / "zdt1", tmp_path / "run")
-    code, out, err = cli(capsys, "held-out", folder, "--episodes", "3", "--quiet")
+    code, out, err = cli(capsys, "held-out", folder, "--held-out-episodes", "3", "--quiet")
     assert code == 0, err
     assert "0 already had them" in out and "1 on test problems" in out
     assert "do not apply" in out
@@ -666,7 +672,7 @@ SENSITIVITY = """
 [sensitivity]
 seed = 1
 algorithms = ["omopso"]
-problems = ["zdt1"]
+environments = ["zdt1"]
 method = "morris"
 trajectories = 2
 levels = 4
@@ -718,7 +724,9 @@ def test_a_front_with_other_objectives_than_its_environment_is_one_line(
     assert code == 2
     one_line(err, str(folder), f"{m} objectives", "stub-continuous-v0 has 2")
     before = (folder / "held_out.csv").read_bytes()
-    code, out, err = cli(capsys, "held-out", folder, "--episodes", "3", "--force", "--quiet")
+    code, out, err = cli(
+        capsys, "held-out", folder, "--held-out-episodes", "3", "--force", "--quiet"
+    )
     assert code == 1 and "Traceback" not in err
     errors = [line for line in err.splitlines() if line.startswith("omopso-rl: error:")]
     assert len(errors) == 1 and f"{m} objectives" in errors[0]

@@ -110,7 +110,7 @@ SENSITIVITY = """
 name = "fuzz"
 seed = 3
 algorithms = ["omopso"]
-problems = ["zdt1"]
+environments = ["zdt1"]
 replicates = 1
 trajectories = 2
 
@@ -613,7 +613,9 @@ def test_damaged_run_folders_load_or_fail_in_one_line(paths, tmp_path, capsys):
             failures.append(f"{what}: evaluate exit {code}, {err!r}")
         elif code == 2 and (len(lines) != 1 or "Traceback" in err):
             failures.append(f"{what}: evaluate {err!r}")
-        code, err = _command(["held-out", folder, "--episodes", "1", "--force", "--quiet"], capsys)
+        code, err = _command(
+            ["held-out", folder, "--held-out-episodes", "1", "--force", "--quiet"], capsys
+        )
         errors_ = [line for line in err.splitlines() if line.startswith("omopso-rl: error:")]
         if not isinstance(code, int) or "Traceback" in err or (code != 0 and not errors_):
             failures.append(f"{what}: held-out exit {code}, {err!r}")

@@ -135,7 +135,9 @@ def test_a_damaged_file_is_named_in_one_line(run_folder, tmp_path, capsys, name,
         code, _, err = cli(capsys, *argv)
         assert code == 2
         one_line(err, str(folder), name)
-    code, out, err = cli(capsys, "held-out", folder, "--episodes", "3", "--force", "--quiet")
+    code, out, err = cli(
+        capsys, "held-out", folder, "--held-out-episodes", "3", "--force", "--quiet"
+    )
     assert code == 1 and "Traceback" not in err
     errors = [line for line in err.splitlines() if line.startswith("omopso-rl: error:")]
     assert len(errors) == 1 and name in errors[0], err
@@ -236,7 +238,7 @@ def test_a_linked_run_folder_counts_in_every_command(study, tmp_path, capsys):
     assert err == ""  # nothing skipped
     summary = json.loads((report / "summary.json").read_text())
     assert summary["n_runs"] == 4
-    code, out, err = cli(capsys, "held-out", root, "--episodes", "2", "--quiet")
+    code, out, err = cli(capsys, "held-out", root, "--held-out-episodes", "2", "--quiet")
     assert code == 0, err
     assert "4 on test problems" in out
 
@@ -281,7 +283,7 @@ def test_a_linked_run_folder_is_read_by_evaluate_and_held_out(run_folder, tmp_pa
     link.symlink_to(copy, target_is_directory=True)
     code, _, err = cli(capsys, "evaluate", link, "--episodes", "1", "--workers", "1")
     assert code == 0, err
-    code, out, err = cli(capsys, "held-out", link, "--episodes", "3", "--force", "--quiet")
+    code, out, err = cli(capsys, "held-out", link, "--held-out-episodes", "3", "--force", "--quiet")
     assert code == 0, err
     assert "1 run(s) added" in out
     assert load_run(copy).config["held_out"]["episodes"] == 3

@@ -294,19 +294,21 @@ def test_held_out_adds_discounted_returns_to_an_older_run_folder(studies, tmp_pa
     (folder / "config.json").write_text(json.dumps(config, indent=2) + "\n")
     (folder / DISCOUNTED_FILE).unlink()
     assert load_run(folder).held_out_discounted is None
-    code, out, err = cli(capsys, "held-out", folder, "--episodes", "2", "--quiet")
+    code, out, err = cli(capsys, "held-out", folder, "--held-out-episodes", "2", "--quiet")
     assert code == 0, err
     assert "1 run(s) added" in out
     record = load_run(folder)
     np.testing.assert_array_equal(record.held_out_discounted, expected)  # the same episodes
     assert (folder / HELD_OUT_FILE).read_bytes() == held_out
     assert record.config["held_out"]["discount"] == 0.99
-    code, out, _ = cli(capsys, "held-out", folder, "--episodes", "2", "--quiet")
+    code, out, _ = cli(capsys, "held-out", folder, "--held-out-episodes", "2", "--quiet")
     assert code == 0 and "1 already had them" in out
     # another γ is refused without --force, and replaces the discounted returns with it
-    code, _, err = cli(capsys, "held-out", folder, "--episodes", "2", "--gamma", "0.9")
+    code, _, err = cli(capsys, "held-out", folder, "--held-out-episodes", "2", "--gamma", "0.9")
     assert code == 1 and "gamma 0.99, not 0.9; pass --force" in err
-    code, _, err = cli(capsys, "held-out", folder, "--episodes", "2", "--gamma", "1", "--force")
+    code, _, err = cli(
+        capsys, "held-out", folder, "--held-out-episodes", "2", "--gamma", "1", "--force"
+    )
     assert code == 0, err
     record = load_run(folder)
     np.testing.assert_array_equal(record.held_out_discounted, record.held_out)  # γ = 1

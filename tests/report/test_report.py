@@ -543,7 +543,7 @@ def test_missing_held_out_returns_say_how_to_add_them(tmp_path, capsys):
     err = capsys.readouterr().err.strip()
     assert "\n" not in err and "Traceback" not in err
     assert "4 of 4 runs" in err and "have no held-out returns" in err
-    assert f"`omopso-rl held-out '{root}' --episodes 10`" in err
+    assert f"`omopso-rl held-out '{root}' --held-out-episodes 10`" in err
     assert "--returns training" in err
     assert not (tmp_path / "r").exists()
     assert main(["report", str(root), "--out", str(tmp_path / "r"), "--returns", "training"]) == 0

@@ -250,7 +250,7 @@ def test_held_out_command_on_a_study_folder(tmp_path, capsys):
     broken = tmp_path / "without" / "runs" / "extra" / "trial_00"
     broken.mkdir(parents=True)
     (broken / "config.json").write_text("{}")
-    code = main(["held-out", str(tmp_path / "without"), "--episodes", "2", "--quiet"])
+    code = main(["held-out", str(tmp_path / "without"), "--held-out-episodes", "2", "--quiet"])
     out, err = capsys.readouterr()
     assert code == 1
     assert "2 run(s) added, 0 already had them, 1 failed" in out
@@ -261,10 +261,10 @@ def test_held_out_command_on_a_study_folder(tmp_path, capsys):
         config_b = json.loads((b / "config.json").read_text())
         assert config_a["held_out"] == config_b["held_out"]
     # resumable: nothing left to do but the broken folder
-    main(["held-out", str(tmp_path / "without"), "--episodes", "2", "--quiet"])
+    main(["held-out", str(tmp_path / "without"), "--held-out-episodes", "2", "--quiet"])
     assert "0 run(s) added, 2 already had them, 1 failed" in capsys.readouterr().out
     # one run folder alone works too
-    assert main(["held-out", str(without_runs[0]), "--episodes", "2", "--quiet"]) == 0
+    assert main(["held-out", str(without_runs[0]), "--held-out-episodes", "2", "--quiet"]) == 0
     assert main(["held-out", str(tmp_path / "nothing"), "--quiet"]) == 2
     assert "no such directory" in capsys.readouterr().err
 

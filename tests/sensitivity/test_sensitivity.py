@@ -37,7 +37,7 @@ ONE_THAT_MATTERS = """
 name = "one-that-matters"
 seed = 5
 algorithms = ["omopso"]
-problems = ["zdt1"]
+environments = ["zdt1"]
 replicates = 4
 trajectories = 5
 levels = 2
@@ -57,7 +57,7 @@ SMALL = """
 name = "small"
 seed = 9
 algorithms = ["omopso", "omopso-plus"]
-problems = ["zdt1"]
+environments = ["zdt1"]
 replicates = 1
 trajectories = 2
 
@@ -152,7 +152,7 @@ def test_the_design_is_salib_morris_with_its_seed(tmp_path):
 
 BAD = [
     ("parameters]\n", "is not valid TOML"),
-    ('problems = ["zdt1"]', 'problems = ["zdt9"]', "unknown environment id 'zdt9'"),
+    ('environments = ["zdt1"]', 'environments = ["zdt9"]', "unknown environment id 'zdt9'"),
     ("c2 = [1.0, 2.0]", "swarm = [1.0, 2.0]", "unknown option 'swarm'"),
     ("c2 = [1.0, 2.0]", "mutation_probability = [0.0, 1.5]", "refuses its high end 1.5"),
     ("c2 = [1.0, 2.0]", "c2 = [-1.0, 2.0]", "refuses its low end -1"),
@@ -170,7 +170,7 @@ BAD = [
     ('algorithms = ["omopso", "omopso-plus"]', 'algorithms = ["pso"]', "unknown algorithm 'pso'"),
     ('algorithms = ["omopso", "omopso-plus"]', 'algorithms = ["pgmorl"]', "trains on its own"),
     ("evaluations = 200", "evaluations = 200\ngenerations = 3", "both generations and evaluations"),
-    ("[run]", "[problems.zdt2]\ngenerations = 3\n[run]", "not in sensitivity.problems"),
+    ("[run]", "[environments.zdt2]\ngenerations = 3\n[run]", "not in sensitivity.environments"),
 ]
 
 

@@ -12,7 +12,7 @@ from collections.abc import Callable, Iterable
 from pathlib import Path
 from typing import Any, TypeVar
 
-from ..core.errors import UserError
+from ..core.errors import UserError, deprecated
 from ..core.machine import usable_cores
 from ..core.run_settings import SETTINGS, Setting
 from ..evaluation import DEFAULT_ENGINE, ENGINES
@@ -158,6 +158,34 @@ def key_value(text: str) -> tuple[str, object]:
     if isinstance(parsed, str) and "," in value:
         return key.strip(), [_json_or_text(item.strip()) for item in comma_items(value, "values")]
     return key.strip(), parsed
+
+
+class _DeprecatedAlias(argparse.Action):
+    """An old option name: stores into the new one's destination, with one deprecation line."""
+
+    def __init__(self, *args, new: str, **kwargs) -> None:
+        self.new = new
+        super().__init__(*args, **kwargs)
+
+    def __call__(self, parser, namespace, values, option_string=None) -> None:
+        deprecated(option_string or self.option_strings[0], self.new)
+        setattr(namespace, self.dest, values)
+
+
+def add_deprecated_alias(
+    parser: argparse.ArgumentParser, old: str, new: str, dest: str, type: Callable[[str], Any]
+) -> None:
+    """``old``, the former name of option ``new``: it still works (hidden from ``--help``),
+    saying once on stderr which name to use."""
+    parser.add_argument(
+        old,
+        dest=dest,
+        type=type,
+        action=_DeprecatedAlias,
+        new=new,
+        default=argparse.SUPPRESS,
+        help=argparse.SUPPRESS,
+    )
 
 
 def add_workers_option(parser: argparse.ArgumentParser) -> None:

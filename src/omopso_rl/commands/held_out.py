@@ -18,7 +18,7 @@ from ..run.held_out import DEFAULT_EPISODES, DISCOUNT, add_held_out, check_disco
 from ..run.outputs import writing
 from ..run.runner import RunSpec
 from ..study import STUDY_FILE
-from .common import counted, folder_path, positive_int
+from .common import add_deprecated_alias, counted, folder_path, positive_int
 
 
 def add_parser(subparsers) -> None:
@@ -26,7 +26,7 @@ def add_parser(subparsers) -> None:
         "held-out",
         help="re-evaluate the final set of existing run folders on held-out episodes",
         description="For every run folder under RESULTS_DIR (a study folder, or one run folder) "
-        "that has no held-out returns over --episodes episodes yet, evaluate the policies of "
+        "that has no held-out returns over --held-out-episodes episodes yet, evaluate the policies of "
         "its front on held-out episodes and write held_out.csv, exactly as a run does after "
         "its search (see docs/run-folder.md), and their gamma-discounted returns in "
         "held_out_discounted.csv; a folder whose held-out returns predate the discounted ones "
@@ -36,10 +36,14 @@ def add_parser(subparsers) -> None:
         "results_dir", type=folder_path, metavar="RESULTS_DIR", help="a study or run folder"
     )
     parser.add_argument(
-        "--episodes",
+        "--held-out-episodes",
         type=positive_int,
         default=DEFAULT_EPISODES,
-        help=f"held-out episodes per policy (default: {DEFAULT_EPISODES})",
+        help=f"held-out episodes per policy, as run's and study's --held-out-episodes "
+        f"(default: {DEFAULT_EPISODES})",
+    )
+    add_deprecated_alias(
+        parser, "--episodes", "--held-out-episodes", "held_out_episodes", positive_int
     )
     parser.add_argument(
         "--gamma",
@@ -85,7 +89,7 @@ def run(args: argparse.Namespace) -> int:
                 env_id=first.env_id,
                 pop_size=max(2, len(first.weights)),
                 generations=0,
-                episodes=args.episodes,
+                episodes=args.held_out_episodes,
                 hidden=first.policy.hidden,
                 activation=first.policy.activation,
                 held_out_episodes=0,
@@ -105,9 +109,11 @@ def run(args: argparse.Namespace) -> int:
     try:
         code = _add(args, root, folders, workers)
         if study == root and lock is not None and code == 0:
-            # every run of the study now holds held-out returns over --episodes episodes:
+            # every run of the study now holds held-out returns over --held-out-episodes episodes:
             # so does its identity, and runs added later by the study get the same
-            amend_identity(root, STUDY_FILE, {"held_out_episodes": args.episodes}, "held-out")
+            amend_identity(
+                root, STUDY_FILE, {"held_out_episodes": args.held_out_episodes}, "held-out"
+            )
         return code
     finally:
         if lock is not None:
@@ -137,7 +143,7 @@ def _add(args, root, folders, workers) -> int:
                     continue
                 done = add_held_out(
                     folder,
-                    args.episodes,
+                    args.held_out_episodes,
                     workers=workers,
                     force=args.force,
                     record=record,
@@ -157,7 +163,7 @@ def _add(args, root, folders, workers) -> int:
         else ""
     )
     print(
-        f"held-out returns over {counted(args.episodes, 'episode')} (and discounted with "
+        f"held-out returns over {counted(args.held_out_episodes, 'episode')} (and discounted with "
         f"gamma {args.gamma:g}): {added} run(s) added, "
         f"{present} already had them{tests}, {len(failed)} failed"
     )

@@ -18,12 +18,23 @@ from ..study import (
     load_study,
     run_study,
 )
-from .common import add_setting_option, comma_items, positive_int, report_failures
+from .common import add_setting_option, comma_items, key_value, positive_int, report_failures
 from .run import registry_names
 
 
 def _names(text: str) -> list[str]:
     return comma_items(text, "names")
+
+
+def algorithm_option(text: str) -> tuple[tuple[str, str], object]:
+    """``"omopso.epsilon=0.01"`` -> ``(("omopso", "epsilon"), 0.01)``: an option of one
+    algorithm of the study, its value read as ``run --option``'s (:func:`.common.key_value`).
+    The algorithm is all before the last dot (a factory path holds dots; an option never)."""
+    key, value = key_value(text)
+    algorithm, dot, name = key.rpartition(".")
+    if not dot or not algorithm.strip() or not name.strip():
+        raise argparse.ArgumentTypeError(f"expected ALGORITHM.KEY=VALUE, got {text!r}")
+    return (algorithm.strip(), name.strip()), value
 
 
 # The run settings that a study option overrides: every one of the study file's [run] table.
@@ -63,6 +74,16 @@ def add_parser(subparsers) -> None:
     for setting in OVERRIDES:
         choices, restrict = names.get(setting.name, ([], False))
         add_setting_option(parser, setting, names=choices, restrict=restrict, study=True)
+    parser.add_argument(
+        "--option",
+        type=algorithm_option,
+        action="append",
+        default=[],
+        metavar="ALGORITHM.KEY=VALUE",
+        help="an option of one algorithm of the study, over the file's [algorithm_options], "
+        "e.g. --option omopso.epsilon=0.01 or --option omopso.inertia=0.3,0.3 (a list with or "
+        "without brackets, as run --option takes; repeatable; default: the file's)",
+    )
     parser.add_argument(
         "--workers",
         type=positive_int,
@@ -119,6 +140,7 @@ def run(args: argparse.Namespace) -> int:
         "algorithms": args.algorithms,
         "trials": args.trials,
         **{setting.name: getattr(args, setting.name) for setting in OVERRIDES},
+        "algorithm_options": args.option,
         "workers": args.workers,
         "executor": args.executor,
         "address": args.address,

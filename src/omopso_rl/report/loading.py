@@ -221,7 +221,7 @@ def require_held_out(runs: list[RunResult], results_dir: str | Path) -> int | No
     if not missing and not counts:
         return None
     episodes = counts[-1] if counts else 10
-    command = f"omopso-rl held-out {shlex.quote(str(results_dir))} --episodes {episodes}"
+    command = f"omopso-rl held-out {shlex.quote(str(results_dir))} --held-out-episodes {episodes}"
     if missing:
         raise UserError(
             f"{len(missing)} of {len(runs)} runs under {results_dir} have no held-out returns "
@@ -287,7 +287,7 @@ def discounted_runs(runs: list[RunResult], results_dir: str | Path, gamma: float
     if missing:
         episodes = missing[0].held_out_episodes or 10
         command = (
-            f"omopso-rl held-out {shlex.quote(str(results_dir))} --episodes {episodes} "
+            f"omopso-rl held-out {shlex.quote(str(results_dir))} --held-out-episodes {episodes} "
             f"--gamma {gamma:g}"
         )
         raise UserError(

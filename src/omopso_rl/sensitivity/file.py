@@ -16,7 +16,7 @@ from pathlib import Path
 
 from ..algorithms.registry import check_algorithm, kind
 from ..core.envs import check_env_id, describe
-from ..core.errors import UserError
+from ..core.errors import UserError, renamed_key
 from ..core.run_settings import checked
 from ..core.testproblems import TEST_PROBLEMS, is_test_problem
 from ..core.testproblems import n_objectives as test_problem_objectives
@@ -46,7 +46,8 @@ SCHEMA: dict[str, dict[str, tuple[tuple[type, ...], str]]] = {
         "name": (_STR, "a string"),
         "seed": (_INT, "an integer"),
         "algorithms": ((list,), "a list of algorithm names"),
-        "problems": ((list,), "a list of environment ids or test problem names"),
+        "environments": ((list,), "a list of environment ids or test problem names"),
+        "problems": ((list,), "a list of environment ids or test problem names"),  # old name
         "replicates": (_INT, "an integer"),
         "method": (_STR, "a string"),
         "trajectories": (_INT, "an integer"),
@@ -58,7 +59,7 @@ SCHEMA: dict[str, dict[str, tuple[tuple[type, ...], str]]] = {
     "run": {**STUDY_SCHEMA["run"], "evaluations": (_INT, "an integer")},
     "execution": STUDY_SCHEMA["execution"],
 }
-SECTIONS = (*SCHEMA, "problems", "parameters", "algorithm_options")
+SECTIONS = (*SCHEMA, "environments", "problems", "parameters", "algorithm_options")
 
 
 def parse(text: str, source: str = "sensitivity file") -> dict:
@@ -66,14 +67,27 @@ def parse(text: str, source: str = "sensitivity file") -> dict:
     data = load_toml(text, source, SECTIONS)
     for section, schema in SCHEMA.items():
         check_table(source, section, data.get(section, {}), schema)
-    problems = data.get("problems", {})
-    if not isinstance(problems, dict):
-        raise UserError(f"{source}: [problems] must hold one table of run settings per problem")
-    for problem, table in problems.items():
-        check_table(source, f"problems.{problem}", table, SCHEMA["run"])
+    data = _renamed(data, source)
+    environments = data.get("environments", {})
+    if not isinstance(environments, dict):
+        raise UserError(
+            f"{source}: [environments] must hold one table of run settings per environment"
+        )
+    for problem, table in environments.items():
+        check_table(source, f"environments.{problem}", table, SCHEMA["run"])
     check_algorithm_options(source, data.get("algorithm_options", {}))
     if not isinstance(data.get("parameters", {}), dict):
         raise UserError(f"{source}: [parameters] must be a table of ranges")
+    return data
+
+
+def _renamed(data: dict, source: str) -> dict:
+    """The tables with the old name ``problems`` (of ``[sensitivity]`` and of the per-environment
+    tables) read as ``environments``, the study file's name, with one deprecation line each."""
+    data = renamed_key(data, "problems", "environments", source, "")
+    if isinstance(data.get("sensitivity"), dict):
+        head = renamed_key(data["sensitivity"], "problems", "environments", source, "sensitivity")
+        data = {**data, "sensitivity": head}
     return data
 
 
@@ -168,16 +182,17 @@ def build(
     data: dict, source: str = "sensitivity file", overrides: dict | None = None
 ) -> Sensitivity:
     """A checked :class:`Sensitivity` (design drawn and checked) from the parsed tables."""
+    data = _renamed(data, source)
     head = dict(data.get("sensitivity", {}))
     execution = dict(data.get("execution", {}))
     for key, value in (overrides or {}).items():
         if value is not None:
             execution[key] = value
-    for key in ("seed", "algorithms", "problems"):
+    for key in ("seed", "algorithms", "environments"):
         if key not in head:
             raise UserError(f"{source}: [sensitivity] needs {key!r}")
     algorithms = check_names(source, "sensitivity.algorithms", head["algorithms"])
-    problems = check_names(source, "sensitivity.problems", head["problems"])
+    problems = check_names(source, "sensitivity.environments", head["environments"])
     for name in algorithms:
         try:
             check_algorithm(name)
@@ -189,10 +204,11 @@ def build(
                 "Algorithms (their options are checked by building them)"
             )
     n_obj = {problem: _check_problem(source, problem) for problem in problems}
-    for problem in data.get("problems", {}):
+    tables = data.get("environments", {})
+    for problem in tables:
         if problem not in problems:
             raise UserError(
-                f"{source}: [problems.{problem}] names a problem not in sensitivity.problems"
+                f"{source}: [environments.{problem}] names one not in sensitivity.environments"
             )
     if head["seed"] < 0:
         raise UserError(f"{source}: sensitivity.seed must be non-negative, got {head['seed']}")
@@ -223,10 +239,8 @@ def build(
     base = dict(data.get("run", {}))
     runs = {}
     for problem in problems:
-        where = f"problems.{problem}" if problem in data.get("problems", {}) else "run"
-        runs[problem] = _run_settings(
-            source, where, {**base, **data.get("problems", {}).get(problem, {})}
-        )
+        where = f"environments.{problem}" if problem in tables else "run"
+        runs[problem] = _run_settings(source, where, {**base, **tables.get(problem, {})})
         for algorithm in algorithms:
             _check_run(source, problem, algorithm, runs[problem])
     pop_sizes = {settings["pop_size"] for settings in runs.values()}
