@@ -83,7 +83,8 @@ def test_the_pages_example_runs_resumes_and_reports(example):
 @pytest.mark.parametrize(
     ("algorithm", "message"),
     [
-        ("nomodule.anywhere:make", "no module 'nomodule.anywhere'"),
+        # the missing module is named: here the package itself (it imports nothing of its own)
+        ("nomodule.anywhere:make", "no module 'nomodule'"),
         ("mypackage.mymodule:missing", "module 'mypackage.mymodule' has no 'missing'"),
         ("mypackage.mymodule:", "package.module:function"),
     ],
