@@ -18,7 +18,8 @@ import numpy as np
 from .core.errors import UserError
 from .jobs.service import JobsResult
 from .report import build_report
-from .run.folder import LiveHistory, RunRecord, write_run
+from .run.folder import RunRecord, write_run
+from .run.folder_files import LiveHistory
 from .run.runner import RunSpec, draw_front
 from .run.runner import run as run_spec
 from .study import SCHEMA, load_study

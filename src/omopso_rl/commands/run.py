@@ -11,7 +11,8 @@ from ..core.policies import ACTIVATIONS
 from ..core.run_settings import SETTINGS
 from ..evaluation import ENGINES
 from ..jobs.progress import RunProgress
-from ..run.folder import LiveHistory, write_run
+from ..run.folder import write_run
+from ..run.folder_files import LiveHistory
 from ..run.outputs import RUN_FOLDER, check_output
 from ..run.runner import RunSpec, draw_front
 from ..run.runner import run as run_spec

@@ -1,18 +1,16 @@
 """Writing and reading run folders (format: docs/run-folder.md).
 
 A folder is written whole or not at all: it is built under a temporary name beside its
-destination and renamed into place once every file is written.
+destination and renamed into place once every file is written. Each file's format, writer
+and checked reader is in :mod:`.folder_files`; this module puts them together into a folder.
 """
 
 from __future__ import annotations
 
-import csv
-import io
 import json
 import os
 import shutil
 import tempfile
-import zipfile
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -26,6 +24,25 @@ from ..core.testproblems import DECISION_VECTOR
 from ..evaluation import DEFAULT_ENGINE, EvaluationSettings
 from .config import RunConfig, read_config
 from .diagnostics import DIAGNOSTICS, DIAGNOSTICS_FILE, diagnostics_rows
+from .folder_files import (
+    DISCOUNTED_FILE,
+    HELD_OUT_FILE,
+    HISTORY_COLUMNS,
+    check_header,
+    check_integers,
+    check_weights,
+    config_file_text,
+    format_values,
+    history_row,
+    is_npz,
+    read_csv,
+    read_held_out,
+    read_text,
+    strict_constant,
+    write_csv,
+    write_held_out_csv,
+)
+from .folder_files import LiveHistory as LiveHistory  # read from here too
 from .outputs import (  # what a run folder holds is declared with the other folders' kinds
     PARTIAL_MARK,
     RUN_FILES,
@@ -34,19 +51,6 @@ from .outputs import (  # what a run folder holds is declared with the other fol
     move_into_place,
     writing,
 )
-
-HISTORY_COLUMNS = (
-    "generation",
-    "evaluations",
-    "episodes",
-    "steps",
-    "diverged",
-    "wall_time_s",
-    "front_size",
-)
-HELD_OUT_FILE = "held_out.csv"  # present when config.json has a "held_out" entry
-# the same episodes' discounted returns: present when that entry has a "discount"
-DISCOUNTED_FILE = "held_out_discounted.csv"
 
 
 @dataclass
@@ -106,22 +110,6 @@ class RunRecord:
         )
 
 
-def _write_csv(path: Path, header: list[str], rows) -> None:
-    with open(path, "w", newline="") as handle:
-        writer = csv.writer(handle)
-        writer.writerow(header)
-        writer.writerows(rows)
-
-
-def _fmt(values) -> list[str]:
-    return [repr(float(v)) for v in values]
-
-
-def _config_text(config: dict) -> str:
-    # Strict JSON: a non-finite number in a config is a bug, never written as -Infinity.
-    return json.dumps(config, indent=2, allow_nan=False) + "\n"
-
-
 def place_held_out(config: dict, info: dict) -> dict:
     """``config`` with its ``held_out`` entry set to ``info``, always at the same place.
 
@@ -152,12 +140,6 @@ def _replace_file(path: Path, write) -> None:
         raise
 
 
-def _write_held_out_csv(stream, names: list[str], returns: np.ndarray) -> None:
-    writer = csv.writer(stream)
-    writer.writerow(names)
-    writer.writerows(_fmt(row) for row in returns)
-
-
 def update_held_out(
     path: str | Path,
     record: RunRecord,
@@ -186,14 +168,14 @@ def update_held_out(
     config = record.config
     if "held_out" in config:
         config = {k: v for k, v in config.items() if k != "held_out"}
-        _replace_file(path / "config.json", lambda s: s.write(_config_text(config)))
+        _replace_file(path / "config.json", lambda s: s.write(config_file_text(config)))
     names = list(record.objective_names)
-    _replace_file(path / HELD_OUT_FILE, lambda s: _write_held_out_csv(s, names, returns))
+    _replace_file(path / HELD_OUT_FILE, lambda s: write_held_out_csv(s, names, returns))
     if discounted is not None:
         values = np.asarray(discounted, dtype=np.float64)
-        _replace_file(path / DISCOUNTED_FILE, lambda s: _write_held_out_csv(s, names, values))
+        _replace_file(path / DISCOUNTED_FILE, lambda s: write_held_out_csv(s, names, values))
     config = place_held_out(config, info)
-    _replace_file(path / "config.json", lambda s: s.write(_config_text(config)))
+    _replace_file(path / "config.json", lambda s: s.write(config_file_text(config)))
     record.config, record.held_out = config, returns
     record.held_out_discounted = None if discounted is None else np.asarray(discounted, float)
 
@@ -237,7 +219,7 @@ def write_run(
         # no discounted returns to write: the entry claims none
         config = place_held_out(config, {k: v for k, v in entry.items() if k != "discount"})
     with writing(path):
-        config_text = _config_text(config)
+        config_text = config_file_text(config)
         return _write_folder(path, lambda partial: _fill_run(partial, record, config_text, figure))
 
 
@@ -261,13 +243,13 @@ def _write_folder(path: Path, fill: Callable[[Path], None]) -> Path:
 def _fill_run(partial: Path, record: RunRecord, config_text: str, figure: RunFigure | None) -> None:
     names = list(record.objective_names)
     (partial / "config.json").write_text(config_text)
-    _write_csv(partial / "front.csv", names, (_fmt(r) for r in record.front))
+    write_csv(partial / "front.csv", names, (format_values(r) for r in record.front))
     if record.held_out is not None:
         with open(partial / HELD_OUT_FILE, "w", newline="") as handle:
-            _write_held_out_csv(handle, names, record.held_out)
+            write_held_out_csv(handle, names, record.held_out)
     if record.held_out_discounted is not None:
         with open(partial / DISCOUNTED_FILE, "w", newline="") as handle:
-            _write_held_out_csv(handle, names, record.held_out_discounted)
+            write_held_out_csv(handle, names, record.held_out_discounted)
     spec = record.policy
     if spec is None:  # a test problem's decision vectors (omopso_rl.core.testproblems)
         np.savez(
@@ -280,18 +262,22 @@ def _fill_run(partial: Path, record: RunRecord, config_text: str, figure: RunFig
     else:
         _save_policies(partial / "policies.npz", record, spec)
     columns = [record.history[c] for c in HISTORY_COLUMNS]
-    _write_csv(
+    write_csv(
         partial / "history.csv",
         list(HISTORY_COLUMNS),
         (history_row(row) for row in zip(*columns, strict=True)),
     )
-    _write_csv(
+    write_csv(
         partial / "history_fronts.csv",
         ["generation", *names],
-        ([int(g), *_fmt(row)] for g, front in record.history_fronts.items() for row in front),
+        (
+            [int(g), *format_values(row)]
+            for g, front in record.history_fronts.items()
+            for row in front
+        ),
     )
     if record.diagnostics is not None:
-        _write_csv(
+        write_csv(
             partial / DIAGNOSTICS_FILE,
             ["generation", *DIAGNOSTICS],
             diagnostics_rows(record.diagnostics),
@@ -300,39 +286,11 @@ def _fill_run(partial: Path, record: RunRecord, config_text: str, figure: RunFig
         figure(record, partial)
 
 
-def history_row(values) -> list:
-    """One row of history.csv from its values in :data:`HISTORY_COLUMNS` order."""
-    g, e, p, s, d, t, k = values
-    return [int(g), int(e), int(p), int(s), int(d), repr(float(t)), int(k)]
-
-
-class LiveHistory:
-    """history.csv written as a run goes: the header at once, then each generation's row
-    appended and flushed when the generation ends (a long run can be followed with
-    ``tail -f``). Its final bytes are those of the run folder's history.csv. Call it with a
-    progress row (:data:`omopso_rl.algorithms.adapter.Progress`); ``close()`` at the end."""
-
-    def __init__(self, path: str | Path) -> None:
-        self.path = Path(path)
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        self._handle = open(self.path, "w", newline="")
-        self._writer = csv.writer(self._handle)
-        self._writer.writerow(HISTORY_COLUMNS)
-        self._handle.flush()
-
-    def __call__(self, row: dict) -> None:
-        self._writer.writerow(history_row([row[name] for name in HISTORY_COLUMNS]))
-        self._handle.flush()
-
-    def close(self) -> None:
-        self._handle.close()
-
-
 def copy_run(source: str | Path, path: str | Path, config: dict) -> Path:
     """Copy the run folder ``source`` to ``path`` (which must not exist yet), atomically, with
     ``config`` as its config.json; every other file is copied byte for byte."""
     source, path = Path(source), Path(path)
-    config_text = _config_text(config)
+    config_text = config_file_text(config)
 
     def fill(partial: Path) -> None:
         for child in sorted(source.iterdir()):
@@ -349,85 +307,6 @@ def spec_options(spec: PolicySpec) -> dict:
     return {key: value for key, value in spec.to_dict().items() if key in OPTIONAL_FIELDS}
 
 
-def _read_text(path: Path) -> str:
-    """The text of one of the folder's files: UTF-8 without a byte-order mark."""
-    data = path.read_bytes()
-    if data.startswith(b"\xef\xbb\xbf"):
-        raise ValueError(f"{path.name} starts with a byte-order mark; save it as UTF-8 without one")
-    try:
-        return data.decode("utf-8")
-    except UnicodeDecodeError as error:
-        raise ValueError(
-            f"{path.name} is not UTF-8 text (byte {error.start} is {data[error.start]:#04x})"
-        ) from None
-
-
-def _read_csv(path: Path) -> tuple[list[str], np.ndarray]:
-    """Header and body of one of the folder's CSV files; every value a finite real number."""
-    rows = list(csv.reader(io.StringIO(_read_text(path), newline="")))
-    if not rows:
-        raise ValueError(f"{path.name} is empty")
-    header, body = rows[0], rows[1:]
-    for line, row in enumerate(body, start=2):
-        if len(row) != len(header):
-            raise ValueError(
-                f"{path.name} line {line} has {len(row)} values where the header names "
-                f"{len(header)}"
-            )
-    try:
-        data = np.array([[float(v) for v in row] for row in body], dtype=np.float64)
-    except ValueError as error:
-        raise ValueError(f"{path.name}: {error}") from None
-    data = data.reshape(len(body), len(header))
-    bad = np.argwhere(~np.isfinite(data))
-    if len(bad):
-        line, column = bad[0]
-        raise ValueError(
-            f"{path.name} line {line + 2} holds {body[line][column].strip()!r} "
-            f"({header[column]}): every value must be a finite number"
-        )
-    return header, data
-
-
-def _check_header(name: str, header: list[str], expected: list[str]) -> None:
-    """Refuse a CSV header other than ``expected``, naming the file and both headers."""
-    if list(header) != list(expected):
-        raise ValueError(
-            f"{name} has the columns {','.join(header)!r}, expected {','.join(expected)!r}"
-        )
-
-
-def _is_npz(path: Path) -> bool:
-    """Whether ``path`` is a zip archive, as numpy's ``.npz`` files are: anything else
-    ``np.load`` would take for a pickle (it is never unpickled)."""
-    with open(path, "rb") as handle:
-        start = handle.read(4)
-    return start == b"PK\x03\x04" and zipfile.is_zipfile(path)
-
-
-def _check_integers(values: np.ndarray) -> None:
-    """Refuse counts (generations, evaluations...) that are not whole numbers."""
-    if not np.all((values == np.round(values)) & (np.abs(values) < 2.0**53)):
-        raise ValueError("a generation or count in history.csv or history_fronts.csv is no integer")
-
-
-def _strict_constant(name: str):
-    raise ValueError(f"config.json holds {name}: every number must be finite (strict JSON)")
-
-
-def _check_weights(weights: np.ndarray) -> None:
-    """Refuse weights that are not a matrix of finite real numbers."""
-    if weights.ndim != 2:
-        raise ValueError(f"policies.npz: weights has {weights.ndim} dimensions, not 2")
-    if weights.dtype.kind not in "fiu":
-        raise ValueError(f"policies.npz: weights are {weights.dtype}, not real numbers")
-    if not np.all(np.isfinite(weights)):
-        row = int(np.argwhere(~np.isfinite(weights))[0][0])
-        raise ValueError(
-            f"policies.npz: the weights of policy {row} are not all finite (NaN or infinite)"
-        )
-
-
 def load_run(path: str | Path) -> RunRecord:
     """Read and check a run folder; a missing or corrupt one raises a one-line UserError."""
     path = Path(path)
@@ -438,19 +317,19 @@ def load_run(path: str | Path) -> RunRecord:
         raise UserError(f"{path} is not a complete run folder (missing {', '.join(missing)})")
     reading = "config.json"  # the file being read, named by every message about it
     try:
-        config = json.loads(_read_text(path / "config.json"), parse_constant=_strict_constant)
+        config = json.loads(read_text(path / "config.json"), parse_constant=strict_constant)
         if not isinstance(config, dict):
             raise ValueError(f"holds a JSON {type(config).__name__}, not an object")
         reading = "front.csv"
-        names, front = _read_csv(path / "front.csv")
+        names, front = read_csv(path / "front.csv")
         if isinstance(config.get("objective_names"), list):
-            _check_header("front.csv", names, [str(n) for n in config["objective_names"]])
+            check_header("front.csv", names, [str(n) for n in config["objective_names"]])
         reading = "policies.npz"
-        if not _is_npz(path / "policies.npz"):
+        if not is_npz(path / "policies.npz"):
             raise ValueError("is not an .npz archive (numpy's savez format)")
         with np.load(path / "policies.npz", allow_pickle=False) as npz:
             weights = npz["weights"]
-            _check_weights(weights)
+            check_weights(weights)
             if "kind" in npz.files and str(npz["kind"]) == DECISION_VECTOR:
                 policy = None
             else:
@@ -459,17 +338,17 @@ def load_run(path: str | Path) -> RunRecord:
                 )
             policies_env = str(npz["env_id"]) if "env_id" in npz.files else None
         reading = "history.csv"
-        header, table = _read_csv(path / "history.csv")
-        _check_header("history.csv", header, list(HISTORY_COLUMNS))
-        _check_integers(table[:, [i for i, n in enumerate(header) if n != "wall_time_s"]])
+        header, table = read_csv(path / "history.csv")
+        check_header("history.csv", header, list(HISTORY_COLUMNS))
+        check_integers(table[:, [i for i, n in enumerate(header) if n != "wall_time_s"]])
         history = {
             name: table[:, i] if name == "wall_time_s" else table[:, i].astype(np.int64)
             for i, name in enumerate(header)
         }
         reading = "history_fronts.csv"
-        fronts_header, fronts_table = _read_csv(path / "history_fronts.csv")
-        _check_header("history_fronts.csv", fronts_header, ["generation", *names])
-        _check_integers(fronts_table[:, :1])
+        fronts_header, fronts_table = read_csv(path / "history_fronts.csv")
+        check_header("history_fronts.csv", fronts_header, ["generation", *names])
+        check_integers(fronts_table[:, :1])
         generations = fronts_table[:, 0].astype(int)
         history_fronts = {
             int(g): fronts_table[generations == g, 1:] for g in np.unique(generations)
@@ -480,9 +359,9 @@ def load_run(path: str | Path) -> RunRecord:
             raise ValueError("policies.npz does not match front.csv")
         read_config(config, names, policy, policies_env)
         reading = HELD_OUT_FILE
-        held_out = _read_held_out(path, config, names, front)
+        held_out = read_held_out(path, config, names, front)
         reading = DISCOUNTED_FILE
-        discounted = _read_held_out(path, config, names, front, DISCOUNTED_FILE)
+        discounted = read_held_out(path, config, names, front, DISCOUNTED_FILE)
     except UserError:
         raise
     except Exception as error:  # any parse failure means a corrupt folder
@@ -547,30 +426,6 @@ def settings_conflict(configs: list[tuple[Path, dict]]) -> str | None:
                 seen, where = first[key]
                 return f"{key[0]}: {seen!r} in {where}, {value!r} in {path}"
     return None
-
-
-def _read_held_out(
-    path: Path, config: dict, names: list[str], front: np.ndarray, name: str = HELD_OUT_FILE
-):
-    """held_out.csv (or held_out_discounted.csv) where config.json describes it (a file
-    without that entry is a leftover)."""
-    entry = config.get("held_out")
-    if entry is None or (name == DISCOUNTED_FILE and "discount" not in entry):
-        return None
-    if name == DISCOUNTED_FILE:
-        gamma = entry["discount"]
-        if isinstance(gamma, bool) or not isinstance(gamma, (int, float)) or not 0 < gamma <= 1:
-            raise ValueError(f"config.json: held_out.discount must lie in (0, 1], got {gamma!r}")
-    if not (path / name).is_file():
-        raise ValueError(f"config.json describes held-out returns but {name} is missing")
-    header, held_out = _read_csv(path / name)
-    _check_header(name, header, names)
-    if held_out.shape != front.shape:
-        raise ValueError(
-            f"{name} does not match front.csv: {len(held_out)} policies where "
-            f"front.csv has {len(front)}"
-        )
-    return held_out
 
 
 def is_partial(path: Path) -> bool:

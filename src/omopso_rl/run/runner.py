@@ -55,7 +55,8 @@ from ..evaluation import DEFAULT_ENGINE, EvaluationSettings, check_engine
 from ..evaluation.problem import MORLProblem
 from .config import new_config
 from .diagnostics import DIAGNOSTICS, generation_diagnostics
-from .folder import HISTORY_COLUMNS, RunRecord, place_held_out
+from .folder import RunRecord, place_held_out
+from .folder_files import HISTORY_COLUMNS
 from .held_out import evaluate_held_out
 from .paired_trials import (
     avoided_calls,
