@@ -11,8 +11,8 @@ from tqdm import tqdm
 from ..core.errors import UserError
 from ..core.machine import cap_workers
 from ..core.memory import check_memory
-from ..jobs.locks import DirectoryLock
-from ..jobs.service import FolderLock, amend_identity, stored_identity
+from ..jobs.identity import amend_identity, stored_identity
+from ..jobs.locks import DirectoryLock, FolderLock
 from ..run.folder import find_runs, load_run
 from ..run.held_out import DEFAULT_EPISODES, DISCOUNT, add_held_out, check_discount
 from ..run.outputs import writing

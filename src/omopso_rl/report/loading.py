@@ -14,7 +14,7 @@ import numpy as np
 
 from ..core.errors import UserError
 from ..core.testproblems import maximised
-from ..jobs.service import UnknownFormat, stored_identity
+from ..jobs.identity import UnknownFormat, stored_identity
 from ..run.folder import broken_links, find_runs, load_run, settings_conflict
 
 Warn = Callable[[str], None]
