@@ -54,6 +54,7 @@ BY_DEST = {
     "env": ["", "nope", "mo-swimmer", "../x", *UNINSTALLED],
     "algorithm": ["", "nope", "NSGA2"],
     "activation": ["", "nope", "TANH"],
+    "observation_filter": ["", "nope", "MEAN-STD"],
     "address": ["x:1", ""],  # with the local executor
     "out": ["", "{file}/sub"],
     "policies": ["", "abc", "-1", "99", "1,,x", "0,,1", "0,", "knees"],

@@ -48,12 +48,15 @@ def test_every_run_records_its_generations(tmp_path, algorithm):
     assert header == ["generation", *DIAGNOSTICS] and len(rows) == 4
     history = load_run(folder).history
     steps, episodes = np.diff(history["steps"], prepend=0), np.diff(history["episodes"], prepend=0)
-    for row, s, e in zip(rows, steps, episodes, strict=True):
+    for generation, (row, s, e) in enumerate(zip(rows, steps, episodes, strict=True)):
         values = dict(zip(DIAGNOSTICS, row[1:], strict=True))
         # the generation's own episodes: its steps over its episodes, as history.csv counts them
         assert float(values["mean_episode_length"]) == pytest.approx(s / e)
         assert 0 < float(values["population_spread"]) < 1
         swarm = algorithm.startswith("omopso")
-        assert all((values[k] != "") == swarm for k in OMOPSO_ONLY)
+        # the initial swarm has moved nothing yet: no personal best replaced, no particle kept
+        recorded = OMOPSO_ONLY[:4] if generation == 0 else OMOPSO_ONLY
+        assert all((values[k] != "") == swarm for k in recorded)
+        assert generation > 0 or all(values[k] == "" for k in OMOPSO_ONLY[4:])
     if algorithm == "omopso":  # the paper's swarm moves every particle, every generation
         assert all(float(row[-1]) == 1.0 for row in rows[1:])

@@ -69,7 +69,7 @@ RUN_FILES = (
     "history.csv",
     "history_fronts.csv",
 )
-OPTIONAL_FILES = ("front.png", "held_out.csv", "held_out_discounted.csv")
+OPTIONAL_FILES = ("front.png", "held_out.csv", "held_out_discounted.csv", "diagnostics.csv")
 
 
 def _run_folder(path: Path) -> bool:
