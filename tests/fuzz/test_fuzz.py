@@ -28,7 +28,8 @@ WRONG = ["abc", ""]
 BY_TYPE = {
     "positive_int": [*WRONG, "-1", "0", "1.5", "nan", "inf", "1e3"],
     "non_negative_int": [*WRONG, "-1", "1.5", "nan", "inf"],
-    "int_tuple": [*WRONG, "0", "-1", "4,,x", "4,,4", "4,", ",4", "1.5", "100000,100000"],
+    # "" is no mistake here: no hidden layer, a linear policy
+    "int_tuple": ["abc", "0", "-1", "4,,x", "4,,4", "4,", ",4", "1.5", "100000,100000"],
     "float_pair": [
         *[*WRONG, "1", "-inf,inf", "nan,1", "2,1", "1,1", "1e999,1e999", "a,b", "-1,,1"],
         "-1e308,1e308",
@@ -55,6 +56,14 @@ BY_DEST = {
     "algorithm": ["", "nope", "NSGA2"],
     "activation": ["", "nope", "TANH"],
     "observation_filter": ["", "nope", "MEAN-STD"],
+    "obs_std_floor": ["", "x", "-1", "nan", "inf"],
+    "alive_shift": ["", "x", "-1", "nan", "inf"],
+    "history": ["", "{dir}", "{missing}/history.csv"],  # a folder, no name, no such folder
+    "gamma": ["", "x", "-0.5", "1.5", "nan"],  # 0 is a discount a run may take
+    "option": ["", "=1", "nope"],  # no KEY=VALUE (run), no ALGORITHM.KEY=VALUE (study)
+    "shard": ["", "x", "2/2", "3/2", "1/0", "-1/2", "1/2/3"],  # shards count from 0
+    "ref_points": ["", "x", "mo-swimmer-v5", "mo-swimmer-v5=1", "mo-swimmer-v5=1,nan", "nope=1,2"],
+    "protocol": ["", "nope", "PAPER"],
     "address": ["x:1", ""],  # with the local executor
     "out": ["", "{file}/sub"],
     "policies": ["", "abc", "-1", "99", "1,,x", "0,,1", "0,", "knees"],
@@ -223,7 +232,8 @@ def bad_values(command: str, action: argparse.Action) -> list[str]:
 def cases():
     for command, parser in subcommands().items():
         for action in parser._actions:
-            if isinstance(action, argparse._HelpAction):
+            # a deprecated alias (hidden from --help) says so before its error: test_names.py
+            if isinstance(action, argparse._HelpAction) or action.help == argparse.SUPPRESS:
                 continue
             for value in bad_values(command, action):
                 yield command, action, value

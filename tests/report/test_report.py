@@ -454,7 +454,8 @@ def test_default_report_uses_held_out_returns_and_says_so(default_report):
     assert {r["returns"] for r in read_rows(default_report / "table.csv")} == {"held-out"}
     finals = read_rows(default_report / "final_indicators.csv")
     assert {r["returns"] for r in finals} == {"held-out"}
-    assert len(finals) == len(ENVIRONMENTS) * len(RADIUS) * TRIALS * 5  # Table 1's, Table 2's
+    # Table 1's three, Table 2's two and the absolute HV at the declared reference point
+    assert len(finals) == len(ENVIRONMENTS) * len(RADIUS) * TRIALS * 6
     # the evolution stays on training returns, against the training reference front
     assert summary["evolution"]["returns"] == "training"
     for env, m in ENVIRONMENTS.items():
@@ -525,9 +526,12 @@ def test_training_returns_with_bounds_match_the_last_generation(study, tmp_path)
         for r in rows
         if int(r["generation"]) == GENERATIONS
     }
-    assert {(r["env"], r["algorithm"], r["trial"], r["indicator"]): r["value"] for r in finals} == (
-        last
-    )
+    # the absolute HV at a declared point is a final indicator only (no per-generation rows)
+    assert {
+        (r["env"], r["algorithm"], r["trial"], r["indicator"]): r["value"]
+        for r in finals
+        if r["indicator"] != "hv_abs"
+    } == last
     # nsga2's training fronts are the reference front and score best; moead's, at half its
     # radius, still score above 0
     cells = summary["hv"]["cells"]["mo-swimmer-v5"]

@@ -166,7 +166,8 @@ def test_report_has_table_2_with_the_statistics_of_table_1(study_report):
     summary = json.loads((report / "summary.json").read_text())
     assert summary["indicators"] == ["hv", "igd_plus", "gd_plus"]  # Table 1 unchanged
     utility = summary["utility"]
-    assert utility["indicators"] == ["eum", "cardinality"]
+    # Table 2: EUM, cardinality and the HV at the declared reference point (docs/report.md)
+    assert utility["indicators"] == ["eum", "cardinality", "hv_abs"]
     assert utility["returns"] == "held-out" and utility["eum_weights"]["n_weights"] == 50
     final = _rows(report / "final_indicators.csv")
     for algorithm in ("omopso", "cmaes-ws"):
@@ -182,11 +183,11 @@ def test_report_has_table_2_with_the_statistics_of_table_1(study_report):
     table = (report / "table_utility.md").read_text()
     assert "| Environment | Algorithm | EUM | Cardinality |" in table
     assert "CMA-ES-WS" in table and "HV" not in table.split("\n\n")[-1]
-    assert "Better means higher EUM and Cardinality." in table
+    assert "Better means higher EUM, Cardinality and HV at r." in table
     assert "IGD+" not in table and "Better means higher HV" in (report / "table.md").read_text()
     assert "EUM" not in (report / "table.md").read_text()
     csv_rows = _rows(report / "table_utility.csv")
-    assert {r["indicator"] for r in csv_rows} == {"eum", "cardinality"}
+    assert {r["indicator"] for r in csv_rows} == {"eum", "cardinality", "hv_abs"}
     assert "Cardinality" in (report / "ranks_utility.md").read_text()
     page = (report / "index.html").read_text()
     assert "Table 2. Expected utility and cardinality" in page

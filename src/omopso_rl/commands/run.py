@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
 
 from ..algorithms.registry import ALGORITHMS
 from ..core.machine import cap_workers
@@ -67,10 +68,21 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--history",
         default=None,
+        type=history_file,
         metavar="FILE",
         help="write the run's history.csv to FILE as it goes, one row appended and flushed per "
         "generation, to follow a long run with tail -f (default: none)",
     )
+
+
+def history_file(text: str) -> Path:
+    """``--history``'s file: a name, not a folder, in a folder that exists."""
+    path = Path(text)
+    if not text or path.is_dir():
+        raise argparse.ArgumentTypeError(f"{text!r} is no file name (a folder or nothing)")
+    if not path.parent.is_dir():
+        raise argparse.ArgumentTypeError(f"{text!r}: no folder {str(path.parent)!r}")
+    return path
 
 
 def run(args: argparse.Namespace) -> int:

@@ -114,6 +114,8 @@ def _check_number(setting: Setting, value: Any) -> float:
     high = math.inf if setting.maximum is None else setting.maximum
     if not _is_number(value) or not low <= value <= high:  # refuses NaN too
         raise UserError(f"{setting.name} must be a number in [{low:g}, {high:g}], got {value!r}")
+    if not math.isfinite(value):  # config.json is strict JSON: every number finite
+        raise UserError(f"{setting.name} must be a finite number, got {value!r}")
     return float(value)
 
 
