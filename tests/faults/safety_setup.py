@@ -8,25 +8,12 @@ from pathlib import Path
 
 import numpy as np
 from cli_checks import one_line
+from tiny_study import TINY_STUDY
 
 from omopso_rl.run.folder import load_run
 
 TINY_RUN = ["--pop-size", "4", "--generations", "1", "--episodes", "1"]
 TINY_RUN += ["--max-episode-steps", "20", "--quiet"]
-TINY_STUDY = """
-[study]
-name = "tiny"
-seed = 11
-environments = ["mo-swimmer-v5"]
-algorithms = ["nsga2", "moead"]
-trials = 2
-
-[run]
-pop_size = 6
-generations = 3
-episodes = 1
-max_episode_steps = 100
-"""
 IS_ROOT = hasattr(os, "geteuid") and os.geteuid() == 0
 
 

@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from serial_executor import SerialExecutor
+from tiny_study import TINY_STUDY
 
 from omopso_rl import study as study_module
 from omopso_rl.cli import main
@@ -28,21 +29,7 @@ from omopso_rl.study import build_study, load_study, parse_study, run_study
 
 pytestmark = pytest.mark.slow  # runs studies (kill, resume, Ray)
 
-# A study small enough for the tests: 2 algorithms x 2 trials, well under a second per job.
-TINY = """
-[study]
-name = "tiny"
-seed = 11
-environments = ["mo-swimmer-v5"]
-algorithms = ["nsga2", "moead"]
-trials = 2
-
-[run]
-pop_size = 6
-generations = 3
-episodes = 1
-max_episode_steps = 100
-"""
+TINY = TINY_STUDY  # tests/tiny_study.py
 RUN_FILES_COMPARED = ("front.csv", "history_fronts.csv")
 
 
