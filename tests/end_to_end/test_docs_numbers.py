@@ -670,3 +670,57 @@ def test_the_paired_studys_ratios_and_tests():
     assert f"p = {float(friedman[1]):.2f} on HV and {float(friedman[-1]):.2f} pooled" in results
     flipped = [r[0].split()[0][3:-3] for r in rows if float(r[7]) * float(r[8]) < 0]
     assert flipped == ["hopper", "humanoid", "swimmer"] and "(hopper, humanoid, swimmer)" in results
+
+
+# -- the protocols' table (docs/results.md, "The same runs under the morl-baselines protocol") --
+
+PROTOCOL_STUDIES = ("pgmorl-paper-swimmer", "pgmorl-paper-halfcheetah", "swarm-full-paired")
+PROTOCOL_HEADING = "### The same runs under the morl-baselines protocol"
+
+
+def _indicator_means(path: Path) -> dict[tuple[str, str, str], float]:
+    """(env, algorithm, indicator) -> the mean over trials in a final_indicators.csv."""
+    values: dict[tuple[str, str, str], list[float]] = {}
+    with open(path, newline="") as handle:
+        for row in csv.DictReader(handle):
+            key = (row["env"], row["algorithm"], row["indicator"])
+            values.setdefault(key, []).append(float(row["value"]))
+    return {key: mean(v) for key, v in values.items()}
+
+
+def protocol_rows(study: str) -> list[list[str]]:
+    """The table's rows of one study: both protocols' means, formatted as the table prints."""
+    from omopso_rl.algorithms.names import display_name
+
+    paper = _indicator_means(DOCS / study / "final_indicators.csv")
+    field = _indicator_means(DOCS / study / "morl-baselines" / "final_indicators.csv")
+    rows = []
+    for env, algorithm, indicator in paper:
+        if indicator != "hv":
+            continue
+        rows.append(
+            [
+                study,
+                env,
+                display_name(algorithm),
+                f"{paper[(env, algorithm, 'hv')]:.3f}",
+                f"{paper[(env, algorithm, 'eum')]:.1f}",
+                f"{paper[(env, algorithm, 'hv_abs')]:.4g}",
+                f"{field[(env, algorithm, 'eum')]:.2f}",
+                f"{field[(env, algorithm, 'hv_abs')]:.4g}",
+            ]
+        )
+    return rows
+
+
+def test_the_protocols_table_is_the_committed_reports_means():
+    text = (DOCS / "results.md").read_text(encoding="utf-8")
+    assert PROTOCOL_HEADING in text
+    section = text.split(PROTOCOL_HEADING, 1)[1].split("\n#", 1)[0]
+    quoted = [
+        [c.strip() for c in line.strip().strip("|").split("|")]
+        for line in section.splitlines()
+        if line.startswith("| ") and any(f"| {s} |" in line for s in PROTOCOL_STUDIES)
+    ]
+    expected = [row for study in PROTOCOL_STUDIES for row in protocol_rows(study)]
+    assert quoted == expected

@@ -13,6 +13,7 @@ import argparse
 import json
 import random
 import re
+import shutil
 import textwrap
 from pathlib import Path
 
@@ -70,6 +71,7 @@ BY_DEST = {
     "envs": ["mo-swimmer-v5,", *UNINSTALLED],
     "algorithms": ["nsga2,,moead"],
     "reference": ["", "nope", "NSGA2"],  # not an algorithm of the results
+    "labels": ["", ",", "a", "a,a"],  # compare: one per study folder, distinct
     "reuse": ["", "{missing}", "{file}", "{dir}", "{foreign}", "{results}"],
 }
 OUT_BY_COMMAND = {
@@ -77,6 +79,7 @@ OUT_BY_COMMAND = {
     "evaluate": ["{dir}", "{foreign_csv}"],
     "stats": ["{dir}", "{foreign_json}"],
     "report": ["{file}", "{foreign}"],
+    "compare": ["{file}", "{foreign}"],
     "study": ["{file}", "{foreign}"],
     "sensitivity": ["{file}", "{foreign}"],
     "render": ["{file}", "{foreign}"],
@@ -86,6 +89,7 @@ POSITIONALS = {
     "study_file": ["", "{missing}", "{dir}", "{binary}", "{latin1}", "{file}"],
     "sensitivity_file": ["", "{missing}", "{dir}", "{binary}", "{latin1}", "{file}", "{study}"],
     "results_dir": ["", "{missing}", "{file}", "{dir}", "{foreign}"],
+    "studies": ["", "{missing}", "{file}", "{dir}", "{foreign}"],
     "table": ["", "{missing}", "{dir}", "{binary}", "{file}", "{foreign_csv}"],
 }
 TINY_RUN = ["--pop-size", "4", "--generations", "1", "--episodes", "1"]
@@ -167,6 +171,7 @@ def paths(tmp_path_factory):
         "mo-swimmer-v5", "nsga2", pop_size=4, generations=1, episodes=1, max_episode_steps=10
     )
     write_run(root / "results" / "run", run_spec(spec))
+    shutil.copytree(root / "results", root / "results2")  # compare's second study
     return {
         "root": root,
         "file": root / "file",
@@ -181,6 +186,7 @@ def paths(tmp_path_factory):
         "sensitivity": root / "sensitivity.toml",
         "table": root / "table.csv",
         "results": root / "results",
+        "results2": root / "results2",
         "run": root / "results" / "run",
     }
 
@@ -196,6 +202,10 @@ def base(command: str, paths: dict, tmp: Path) -> dict[str, list[str]]:
             "opts": ["--out", str(tmp / "new-sensitivity"), "--quiet"],
         },
         "report": {"": [str(paths["results"])], "opts": ["--out", str(tmp / "new-report")]},
+        "compare": {
+            "": [str(paths["results"]), str(paths["results2"])],
+            "opts": ["--out", str(tmp / "new-comparison")],
+        },
         "stats": {"": [str(paths["table"])], "opts": []},
         "envs": {"": [], "opts": []},
         "held-out": {"": [str(paths["results"])], "opts": ["--quiet"]},
@@ -276,8 +286,20 @@ def test_every_option_of_every_command_refuses_bad_values(paths, tmp_path, capsy
     assert not failures, f"{len(failures)} of {checked}:\n" + "\n".join(failures[:40])
     # the generated set covers every option of every command
     assert checked > 200
-    for created in ("new-run", "new-study", "new-report", "new-sensitivity", "new-videos"):
+    for created in (
+        "new-run",
+        "new-study",
+        "new-report",
+        "new-comparison",
+        "new-sensitivity",
+        "new-videos",
+    ):
         assert not (tmp_path / created).exists(), created
+    # the valid invocation that compare's bad values start from works (so each refusal above
+    # is the bad value's)
+    given = base("compare", paths, tmp_path)
+    assert main(["compare", *given[""], *given["opts"]]) == 0
+    assert (tmp_path / "new-comparison" / "comparison.md").is_file()
 
 
 # --------------------------------------------------------------------------------------------

@@ -12,8 +12,11 @@ import csv
 import json
 import shutil
 import textwrap
+from dataclasses import replace
 from pathlib import Path
 
+import gymnasium as gym
+import mo_gymnasium as mo_gym
 import numpy as np
 import pytest
 from cli_checks import cli, one_line
@@ -31,14 +34,17 @@ from omopso_rl.cli import main
 from omopso_rl.core.envs import OBJECTIVE_NAMES, describe
 from omopso_rl.core.errors import UserError
 from omopso_rl.core.testproblems import TEST_PROBLEMS, n_objectives
+from omopso_rl.evaluation import evaluate
 from omopso_rl.run.folder import DISCOUNTED_FILE, HELD_OUT_FILE, load_run
+from omopso_rl.run.held_out import reset_seeds
 
 try:
+    from morl_baselines.common.evaluation import policy_evaluation_mo
     from morl_baselines.common.performance_indicators import expected_utility as morl_eum
     from morl_baselines.common.performance_indicators import hypervolume as morl_hv
     from morl_baselines.common.weights import equally_spaced_weights
 except ImportError:  # the optional `morl` extra
-    morl_eum = morl_hv = equally_spaced_weights = None
+    morl_eum = morl_hv = equally_spaced_weights = policy_evaluation_mo = None
 
 needs_morl = pytest.mark.skipif(morl_hv is None, reason="morl-baselines is not installed")
 DOCS = Path(__file__).resolve().parents[2] / "docs"
@@ -145,6 +151,74 @@ def test_hv_and_eum_equal_morl_baselines_on_the_committed_pgmorl_runs():
             morl_eum(list(front), weights_set=weights), rel=1e-9
         )
     np.testing.assert_allclose(utility_weights(2), np.array(weights), rtol=0, atol=1e-9)
+
+
+class PolicyAgent:
+    """One saved policy as morl-baselines' evaluation loop wants an agent: ``eval(obs, w)``
+    gives the action (a continuous head is deterministic, so ``w`` is not needed) and
+    ``gamma`` is the discount of the discounted returns it accumulates."""
+
+    def __init__(self, spec, theta: np.ndarray, gamma: float):
+        self.spec, self.gamma = spec, gamma
+        self.layers, self.normaliser = spec.unflatten(theta), spec.normaliser(theta)
+
+    def eval(self, obs, w):
+        return self.spec.actions(
+            self.spec.logits(self.layers, self.spec.normalise(np.ravel(obs), self.normaliser))
+        )
+
+
+class SeededResets(gym.Wrapper):
+    """Resets with the held-out episodes' seeds in turn: morl-baselines' ``eval_mo`` calls
+    ``env.reset()`` without a seed, so this is how its loop meets the same episodes."""
+
+    def __init__(self, env, seeds: list[int]):
+        super().__init__(env)
+        self.seeds = iter(seeds)
+
+    def reset(self, **kwargs):
+        return self.env.reset(seed=next(self.seeds))
+
+
+@needs_morl
+@pytest.mark.morl
+def test_held_out_returns_equal_morl_baselines_own_evaluation_loop():
+    """The same policies and episodes through morl-baselines' ``policy_evaluation_mo`` on a
+    plain ``mo_gymnasium.make`` environment give the recorded held-out returns to 1e-9, and this
+    tool's discounted returns, HV and EUM to 1e-6: its loop forms each discounted term
+    ``gamma * r`` in float32 (a Python float times MO-Gymnasium's float32 reward), where this
+    tool sums in float64; the undiscounted sums are float64 on both sides."""
+    folder = DOCS / "pgmorl-paper-swimmer-study" / "runs" / "mo-swimmer-v5" / "pgmorl" / "trial_02"
+    record = load_run(folder)
+    info = record.config["held_out"]
+    assert info["discount"] == 0.99 and record.held_out_discounted is not None
+    seeds = reset_seeds(info["seed"], info["episodes"])
+    theirs: dict[str, list] = {"returns": [], "discounted": []}
+    for theta in record.weights:
+        env = SeededResets(mo_gym.make(record.env_id), seeds)
+        agent = PolicyAgent(record.policy, theta, info["discount"])
+        *_, vec, disc = policy_evaluation_mo(agent, env, np.full(2, 0.5), rep=info["episodes"])
+        theirs["returns"].append(vec)
+        theirs["discounted"].append(disc)
+        env.close()
+    settings = record.evaluation_settings(info["episodes"], engine="gym")
+    ours = {
+        "returns": evaluate(settings, record.weights, info["seed"]).mean_returns,
+        "discounted": evaluate(replace(settings, gamma=0.99), record.weights, info["seed"]),
+    }
+    ours["discounted"] = ours["discounted"].mean_returns
+    np.testing.assert_allclose(np.array(theirs["returns"]), record.held_out, rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(ours["returns"], record.held_out, rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(ours["discounted"], record.held_out_discounted, rtol=1e-9, atol=0)
+    np.testing.assert_allclose(np.array(theirs["discounted"]), ours["discounted"], rtol=1e-6)
+    ref = np.array([-100.0, -100.0])
+    front = non_dominated_points(record.held_out_discounted)
+    their_front = list(non_dominated_points(np.array(theirs["discounted"])))
+    assert absolute_hypervolume(front, ref) == pytest.approx(morl_hv(ref, their_front), rel=1e-6)
+    weights = equally_spaced_weights(2, 50)
+    assert expected_utility(front) == pytest.approx(
+        morl_eum(their_front, weights_set=weights), rel=1e-6
+    )
 
 
 # -- studies ---------------------------------------------------------------------------------
@@ -336,8 +410,19 @@ def test_an_unknown_protocol_or_environment_is_one_line(capsys, tmp_path):
     one_line(err, "not finite")
 
 
+def older_copy(study: Path, folder: Path) -> Path:
+    """A copy of ``study`` as held-out evaluation left it before discounted returns existed."""
+    shutil.copytree(study, folder, symlinks=True)
+    for config in folder.glob("runs/*/*/trial_*/config.json"):
+        (config.parent / DISCOUNTED_FILE).unlink(missing_ok=True)
+        data = json.loads(config.read_text())
+        data["held_out"].pop("discount", None)
+        config.write_text(json.dumps(data, indent=2))
+    return folder
+
+
 def test_a_discounted_protocol_on_folders_without_discounted_returns_is_one_line(capsys, tmp_path):
-    study = DOCS / "pgmorl-paper-swimmer-study"
+    study = older_copy(DOCS / "pgmorl-paper-swimmer-study", tmp_path / "older")
     code, _, err = cli(
         capsys, "report", study, "--out", tmp_path / "r", "--protocol", "morl-baselines"
     )

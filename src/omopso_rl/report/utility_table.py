@@ -85,6 +85,7 @@ def utility_summary(
         "reference": reference,
         "test": table1.get("test", "rank-sum"),
         "paired": bool(table1.get("paired")),
+        "order": table1.get("algorithms"),  # Table 1's rows, so that both tables agree
     }
     summary = summarise([Observation(*row) for row in rows], indicators=UTILITY_NAMES, **options)
     if absolute:

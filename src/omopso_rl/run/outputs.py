@@ -106,6 +106,15 @@ def _stats_json(path: Path) -> bool:
     return isinstance(data, dict) and {"algorithms", "environments", "alpha"} <= set(data)
 
 
+def _comparison_folder(path: Path) -> bool:
+    names = {p.name for p in path.iterdir()}
+    return "comparison.json" in names and names <= {
+        "comparison.csv",
+        "comparison.json",
+        "comparison.md",
+    }
+
+
 def _video_folder(path: Path) -> bool:
     try:
         index = json.loads((path / "index.json").read_text(encoding="utf-8"))
@@ -133,6 +142,7 @@ STATS_JSON = OutputKind("statistics file (JSON)", False, _stats_json)
 STUDY_FOLDER = OutputKind("study folder", True, None)
 SENSITIVITY_FOLDER = OutputKind("sensitivity folder", True, None)
 VIDEO_FOLDER = OutputKind("video folder", True, _video_folder)
+COMPARISON_FOLDER = OutputKind("comparison folder", True, _comparison_folder)
 KINDS = (
     RUN_FOLDER,
     REPORT_FOLDER,
@@ -141,6 +151,7 @@ KINDS = (
     STUDY_FOLDER,
     SENSITIVITY_FOLDER,
     VIDEO_FOLDER,
+    COMPARISON_FOLDER,
 )
 
 
