@@ -44,6 +44,7 @@ _MODULES = {
     "train": "api",
     "run_study": "api",
     "write_report": "api",
+    "compare_setups": "api",
     "hypervolume_at": "api",
     "RunSpec": "run.runner",
     "load_run": "run.trained",
@@ -65,6 +66,7 @@ __all__ = [
     "train",
     "run_study",
     "write_report",
+    "compare_setups",
     "hypervolume_at",
     "RunSpec",
     "load_run",
@@ -86,7 +88,7 @@ __all__ = [
 if TYPE_CHECKING:  # what a type checker and an editor see
     from .algorithms.omopso import OMOPSO
     from .analysis.indicators import expected_utility, gd_plus, hypervolume, igd_plus
-    from .api import hypervolume_at, run_study, train, write_report
+    from .api import compare_setups, hypervolume_at, run_study, train, write_report
     from .core.errors import UserError
     from .evaluation import evaluate_policies
     from .evaluation.problem import make_problem

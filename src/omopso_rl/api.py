@@ -18,6 +18,8 @@ import numpy as np
 from .core.errors import UserError
 from .jobs.service import JobsResult
 from .report import build_report
+from .report.compare import compare_setups as compare_studies
+from .report.compare import load_setups, write_comparison
 from .run.folder import RunRecord, write_run
 from .run.folder_files import LiveHistory
 from .run.runner import RunSpec, draw_front
@@ -106,6 +108,22 @@ def write_report(study_folder: str | Path, out: str | Path, **options: Any) -> d
     command (``returns="training"``, ``hv="reference"``, ``test="wilcoxon"``, ...)."""
     options.setdefault("progress", False)
     return build_report(study_folder, out, **options)
+
+
+def compare_setups(
+    study_folders: list[str | Path],
+    out: str | Path | None = None,
+    labels: list[str] | None = None,
+    protocol: str = "paper",
+) -> dict:
+    """Set the runs of studies of one budget that differ in their policy set-up side by side
+    (``omopso-rl compare``, docs/report.md): every held-out HV on one normalisation per
+    environment, absolute HV, EUM, policies and episode length, each set-up tested against the
+    first. Returns the numbers; with ``out``, also writes comparison.csv, .json and .md there."""
+    comparison = compare_studies(load_setups([Path(f) for f in study_folders], labels), protocol)
+    if out is not None:
+        write_comparison(comparison, Path(out))
+    return comparison
 
 
 def hypervolume_at(points, reference_point) -> float:

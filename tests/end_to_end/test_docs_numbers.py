@@ -674,7 +674,12 @@ def test_the_paired_studys_ratios_and_tests():
 
 # -- the protocols' table (docs/results.md, "The same runs under the morl-baselines protocol") --
 
-PROTOCOL_STUDIES = ("pgmorl-paper-swimmer", "pgmorl-paper-halfcheetah", "swarm-full-paired")
+PROTOCOL_STUDIES = (
+    "pgmorl-paper-swimmer",
+    "pgmorl-paper-halfcheetah",
+    "swarm-full-paired",
+    "panel-full-paired",
+)
 PROTOCOL_HEADING = "### The same runs under the morl-baselines protocol"
 
 

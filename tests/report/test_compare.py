@@ -147,3 +147,42 @@ def test_bad_arguments_are_one_line(studies, capsys, tmp_path):
     code, _, err = cli(capsys, "compare", str(paper), str(linear), "--out", str(paper))
     assert code == 2 and one_line(err)
     assert np.all([p.is_dir() for p in (paper / "runs").iterdir()])
+
+
+@pytest.mark.slow
+def test_the_api_gives_the_command_s_numbers(studies, tmp_path):
+    import omopso_rl
+
+    _, paper, linear = studies
+    numbers = omopso_rl.compare_setups([paper, linear], out=tmp_path / "api")
+    assert main(["compare", str(paper), str(linear), "--out", str(tmp_path / "cli")]) == 0
+    for name in ("comparison.csv", "comparison.md", "comparison.json"):
+        assert (tmp_path / "api" / name).read_bytes() == (tmp_path / "cli" / name).read_bytes()
+    assert len(numbers["rows"]) == 8 and numbers["protocol"] == "paper"
+
+
+@pytest.mark.slow
+def test_the_morl_baselines_protocol_takes_the_discounted_returns(studies, tmp_path):
+    _, paper, linear = studies
+    out = tmp_path / "mb"
+    assert (
+        main(
+            ["compare", str(paper), str(linear), "--out", str(out)]
+            + ["--protocol", "morl-baselines"]
+        )
+        == 0
+    )
+    data = json.loads((out / "comparison.json").read_text())
+    assert data["protocol"] == "morl-baselines"
+    assert data["reference_points"]["mo-swimmer-v5"]["point"] == [-100.0, -100.0]
+    discounted = {
+        (r.algorithm, str(r.trial)): non_dominated_points(r.held_out_discounted)
+        for r in runs_of(paper)
+    }
+    lines = (out / "comparison.csv").read_text().splitlines()[1:]
+    rows = [x.split(",") for x in lines if x.split(",")[1] == "paper"]
+    assert len(rows) == 4
+    for row in rows:
+        final = discounted[(row[2], row[3])]
+        assert float(row[5]) == absolute_hypervolume(final, np.array([-100.0, -100.0]))
+        assert float(row[7]) == len(final)

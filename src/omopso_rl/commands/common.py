@@ -188,6 +188,19 @@ def add_deprecated_alias(
     )
 
 
+def add_first_trials_option(parser: argparse.ArgumentParser, what: str) -> None:
+    """``--trials N`` (``args.first_trials``): only trials 0 .. N-1 of ``what``."""
+    parser.add_argument(
+        "--trials",
+        dest="first_trials",
+        type=positive_int,
+        default=None,
+        metavar="N",
+        help=f"only the first N trials of {what} (trials 0 .. N-1): an interim report of a "
+        "study still running, whose first trials are whole (default: every trial)",
+    )
+
+
 def add_workers_option(parser: argparse.ArgumentParser) -> None:
     """``--workers``: evaluation threads (None: all cores)."""
     parser.add_argument(

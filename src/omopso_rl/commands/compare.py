@@ -9,7 +9,7 @@ from ..core.errors import UserError
 from ..report.compare import compare_setups, load_setups, write_comparison
 from ..report.protocols import DEFAULT_PROTOCOL, PROTOCOLS
 from ..run.outputs import COMPARISON_FOLDER, building, check_output, writing
-from .common import comma_items, folder_path, positive_int
+from .common import add_first_trials_option, comma_items, folder_path
 
 HELP = "studies of one budget that differ in their policy set-up, on one normalisation"
 DESCRIPTION = (
@@ -41,14 +41,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default=DEFAULT_PROTOCOL,
         help="the returns and reference points (as report's --protocol; default: paper)",
     )
-    parser.add_argument(
-        "--trials",
-        dest="first_trials",
-        type=positive_int,
-        default=None,
-        metavar="N",
-        help="only the first N trials of every study (default: every trial)",
-    )
+    add_first_trials_option(parser, "every study's jobs")
     parser.add_argument(
         "--force", action="store_true", help="replace a comparison folder this command wrote"
     )

@@ -10,7 +10,7 @@ from ..core.errors import UserError
 from ..report import PROTOCOLS, build_report
 from ..report.protocols import DEFAULT_PROTOCOL
 from ..run.outputs import REPORT_FOLDER, check_output, writing
-from .common import folder_path, positive_int
+from .common import add_first_trials_option, folder_path
 
 HELP = "indicators, Table 1, ranks and tests, figures and index.html of a study"
 DESCRIPTION = (
@@ -99,15 +99,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "(needs the render extra and OpenGL through Mesa, see docs/render.md); index.html "
         "plays them",
     )
-    parser.add_argument(
-        "--trials",
-        dest="first_trials",
-        type=positive_int,
-        default=None,
-        metavar="N",
-        help="only the first N trials of every job (trials 0 .. N-1): an interim report of a "
-        "study still running, whose first trials are whole (default: every trial)",
-    )
+    add_first_trials_option(parser, "every job")
     parser.add_argument(
         "--force",
         action="store_true",
