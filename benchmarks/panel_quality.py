@@ -53,6 +53,7 @@ ALGORITHMS: dict[str, tuple[str, dict]] = {
     "como-cmaes": ("como-cmaes", {}),
     "cmaes-ws": ("cmaes-ws", {}),
     "omopso-bb": ("omopso-bb", {}),
+    "omopso-h": ("omopso-h", {}),
 }
 COLUMN = {"classic": "OMOPSO classic", "omopso": "OMOPSO-RL (paper)"}
 CACHE = Path(__file__).parent / ".cache" / "panel_quality"

@@ -20,6 +20,7 @@ DISPLAY_NAMES: dict[str, str] = {
     "como-cmaes": "COMO-CMA-ES",
     "cmaes-ws": "CMA-ES-WS",
     "omopso-bb": "OMOPSO-BB",
+    "omopso-h": "OMOPSO-H",
 }
 
 

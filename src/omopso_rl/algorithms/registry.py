@@ -114,6 +114,7 @@ ALGORITHMS: dict[str, Entry] = {
         Entry("como-cmaes", factory="omopso_rl.algorithms.cmaes:make_como_cmaes"),
         Entry("cmaes-ws", factory="omopso_rl.algorithms.cmaes:make_cmaes_ws"),
         Entry("omopso-bb", factory="omopso_rl.algorithms.registry:make_omopso_bb"),
+        Entry("omopso-h", factory="omopso_rl.algorithms.registry:make_omopso_h"),
     )
 }
 
@@ -148,6 +149,14 @@ def make_omopso_bb(pop_size: int, n_obj: int, **options) -> Algorithm:
     exclude = ("self", "pop_size", "variant", "output")
     check_options("omopso-bb", OMOPSO.__init__, options, exclude=exclude)
     return OMOPSO(pop_size=pop_size, variant="bare-bones", **options)
+
+
+def make_omopso_h(pop_size: int, n_obj: int, **options) -> Algorithm:
+    """OMOPSO-H (``variant="hybrid"``): OMOPSO-BB's elitist bare-bones swarm on nine slots in
+    ten, a generational SMPSO swarm on the tenth, an unbounded ε-archive (docs/algorithm.md)."""
+    exclude = ("self", "pop_size", "variant", "output")
+    check_options("omopso-h", OMOPSO.__init__, options, exclude=exclude)
+    return OMOPSO(pop_size=pop_size, variant="hybrid", **options)
 
 
 def check_options(name: str, function: Callable, options: dict, exclude=()) -> dict:

@@ -35,10 +35,10 @@ from pymoo.util.display.multi import MultiObjectiveOutput
 
 from ...core.errors import UserError
 from ...core.run_settings import DEFAULTS
-from .archive import ArchivePopulation, archive_rules, positions
+from .archive import ArchivePopulation, LeaderDraw, archive_rules, positions
 from .member_evaluations import member_evaluations
 from .mutation import mutation_of
-from .operators import binary_tournament, confine_to_bounds
+from .operators import confine_to_bounds
 from .parameters import (
     ALGORITHM_KEYWORDS,
     INERTIA_RULES,
@@ -108,7 +108,9 @@ class OMOPSO(Algorithm):
     ``w ~ U[0.1, 0.5]``, ``c1, c2 ~ U[1.5, 2]``, non-uniform / uniform / no mutation on thirds of
     the swarm (probability ``1 / n_var``, perturbation 0.5), ε = 0.0075, an unbounded ε-archive and
     100 leaders. ``variant="plus"`` is OMOPSO-RL+ (docs/algorithm.md): the paper's variant with
-    the additions of :data:`PLUS_KEPT` switched on. The keyword options are the fields of
+    the additions of :data:`PLUS_KEPT` switched on. ``variant="bare-bones"`` is OMOPSO-BB
+    (bare-bones moves, elitist survival) and ``variant="hybrid"`` OMOPSO-H (OMOPSO-BB on nine
+    slots in ten, a generational SMPSO swarm on the rest). The keyword options are the fields of
     :class:`OMOPSOParameters`; any left ``None`` takes its variant's value. Other keywords
     (``termination``, ``verbose``, ``callback``...) go to pymoo's ``Algorithm``.
 
@@ -181,8 +183,11 @@ class OMOPSO(Algorithm):
         self.crowding, self.leaders_update, self.archive_update = archive_rules(
             params, problem.n_obj, problem.n_var, self.leaders_capacity
         )
+        self.draw_leaders = LeaderDraw(params.leader_source, params.elitist_share, self.crowding)
         self.move = move_rule(params, self.xl, self.xu)
-        self.survival = survival_of(params.survival, params.personal_best_rule)
+        self.survival = survival_of(
+            params.survival, params.personal_best_rule, params.elitist_share
+        )
         self.confine = partial(confine_to_bounds, xl=self.xl, xu=self.xu, rule=params.boundary)
         self.mutate = mutation_of(params, self.xl, self.xu, self.mutation_probability)
         self.local_steps, self.reevaluation = member_evaluations(
@@ -229,8 +234,9 @@ class OMOPSO(Algorithm):
         assert self.velocity is not None and self.leaders_crowding is not None
         assert self._epsilon_archive is not None
         X = positions(self.pop, n_var)
-        choice = binary_tournament(self.leaders_crowding, len(X), rng)
-        leader = positions(self.leaders, n_var)[choice]
+        leader = self.draw_leaders(
+            self.leaders, self.leaders_crowding, self._epsilon_archive, self.pop, rng
+        )
         update = self.n_iter - 1  # velocity updates so far, this one included
         planned = self._planned_generations()
         best = positions(self.personal_best, n_var)

@@ -13,8 +13,15 @@ from dataclasses import dataclass
 import numpy as np
 from pymoo.core.population import Population
 
-from ...core.dominance import CROWDING_MEASURES, CrowdingMeasure, crowding, sanitize_objectives
+from ...core.dominance import (
+    CROWDING_MEASURES,
+    CrowdingMeasure,
+    crowding,
+    non_dominated_mask,
+    sanitize_objectives,
+)
 from .archive_updates import auto_epsilon, update_epsilon_archive, update_leaders
+from .operators import binary_tournament
 from .parameters import OMOPSOParameters
 
 
@@ -132,6 +139,63 @@ class EpsilonArchive:
             self.crowding.measure,
         )
         return archive[kept].view(ArchivePopulation)
+
+
+def swarm_leaders(
+    leaders: Population, leaders_crowding: np.ndarray, archive: Population, crowding: Crowding
+) -> tuple[Population, np.ndarray]:
+    """The leaders' tournament pool: the leaders with their crowding (the paper's)."""
+    return leaders, leaders_crowding
+
+
+def archive_leaders(
+    leaders: Population, leaders_crowding: np.ndarray, archive: Population, crowding: Crowding
+) -> tuple[Population, np.ndarray]:
+    """The leaders' tournament pool: the ε-archive with its crowding (SMPSO's and CMOPSO's
+    leaders come from their archive), the leaders while the archive is empty."""
+    if not len(archive):
+        return leaders, leaders_crowding
+    return archive, crowding(archive)
+
+
+LEADER_POOLS = {"leaders": swarm_leaders, "archive": archive_leaders}
+
+
+@dataclass(frozen=True)
+class LeaderDraw:
+    """Each particle's leader, by binary tournament on crowding from its pool: the leaders or
+    the ε-archive for every particle (``source``), or, for ``"slots"``, the elitist slots (the
+    first ``elitist_share`` of the swarm) from the non-dominated particles among themselves
+    and the other slots from the leaders."""
+
+    source: str
+    elitist_share: float
+    crowding: Crowding
+
+    def __call__(
+        self,
+        leaders: Population,
+        leaders_crowding: np.ndarray,
+        archive: Population,
+        swarm: Population,
+        rng: np.random.Generator,
+    ) -> np.ndarray:
+        n, n_var = len(swarm), self.crowding.n_var
+        if self.source != "slots":
+            pool, values = LEADER_POOLS[self.source](
+                leaders, leaders_crowding, archive, self.crowding
+            )
+            return positions(pool, n_var)[binary_tournament(values, n, rng)]
+        k = round(self.elitist_share * n)
+        if k == 0:  # no elitist slot in a swarm this small
+            return positions(leaders, n_var)[binary_tournament(leaders_crowding, n, rng)]
+        elite = swarm[:k]
+        front = elite[
+            non_dominated_mask(sanitize_objectives(objectives(elite, self.crowding.n_obj)))
+        ]
+        own = positions(front, n_var)[binary_tournament(self.crowding(front), k, rng)]
+        rest = positions(leaders, n_var)[binary_tournament(leaders_crowding, n - k, rng)]
+        return np.concatenate([own, rest])
 
 
 def archive_rules(

@@ -28,7 +28,9 @@ from .operators import BOUNDARY_RULES
 
 INERTIA_RULES = ("schedule", "uniform")
 MUTATIONS = ("polynomial", "thirds")
-MOVES = ("velocity", "bare-bones")
+MOVES = ("velocity", "bare-bones", "hybrid")
+LEADER_SOURCES = ("leaders", "archive", "slots")
+HYBRID_CHOICES = ("particle", "weight", "slots")
 SURVIVALS = ("generational", "elitist")
 PERSONAL_BEST_RULES = ("non-dominated", "dominance")
 
@@ -98,6 +100,19 @@ VARIANT_DEFAULTS: dict[str, dict[str, Any]] = {
         "survival": "elitist",
         "personal_best_rule": "dominance",
         **PLUS_ADDITIONS["mutation"],
+    },
+    # OMOPSO-H (docs/algorithm.md, "OMOPSO-H"): OMOPSO-BB on nine slots in ten, and on the
+    # tenth a generational SMPSO swarm (OMOPSO-RL+'s velocity rule, every move kept), sharing
+    # the leaders and an unbounded ε-archive.
+    "hybrid": {
+        "move": "hybrid",
+        "hybrid_choice": "slots",
+        "survival": "elitist",
+        "elitist_share": 0.9,
+        "personal_best_rule": "dominance",
+        **PLUS_ADDITIONS["velocity"],
+        **PLUS_ADDITIONS["mutation"],
+        **PLUS_ADDITIONS["archive"],
     },
 }
 # The variants: one entry of VARIANT_DEFAULTS each (a variant is checked against that table).
@@ -184,7 +199,7 @@ class OMOPSOParameters:
     """
 
     variant: str = _setting(
-        "paper", "a name of VARIANT_DEFAULTS (paper, classic, plus, bare-bones)", _variant
+        "paper", "a name of VARIANT_DEFAULTS (paper, classic, plus, bare-bones, hybrid)", _variant
     )
     pop_size: int = _setting(
         20,
@@ -231,9 +246,28 @@ class OMOPSOParameters:
     )
     move: str = _setting(
         "velocity",
-        "velocity (x + v, Algorithm 1) or bare-bones (a draw N((pBest + L) / 2, |pBest - L|) "
-        "per weight, Kennedy's bare-bones swarm)",
+        "velocity (x + v, Algorithm 1), bare-bones (a draw N((pBest + L) / 2, |pBest - L|) "
+        "per weight, Kennedy's bare-bones swarm) or hybrid (either, by bare_bones_share)",
         _one_of(MOVES),
+    )
+    bare_bones_share: float = _setting(
+        0.5,
+        "hybrid (choice particle or weight): the chance that a particle or a weight takes the "
+        "bare-bones draw; the others take the velocity rule",
+        _rule(lambda v: not 0 <= v <= 1, "must lie in [0, 1]"),
+    )
+    hybrid_choice: str = _setting(
+        "particle",
+        "hybrid: the bare-bones-or-velocity choice drawn per particle, per weight, or by slot "
+        "(slots: the elitist slots, the first elitist_share of the swarm, take bare-bones "
+        "draws, the others the velocity rule)",
+        _one_of(HYBRID_CHOICES, "hybrid choice"),
+    )
+    leader_source: str = _setting(
+        "leaders",
+        "where each particle's leader is drawn from by binary tournament on crowding: leaders "
+        "(the non-dominated particles cut to leaders_capacity) or archive (the ε-archive)",
+        _one_of(LEADER_SOURCES, "leader source"),
     )
     survival: str = _setting(
         "generational",
@@ -241,6 +275,13 @@ class OMOPSOParameters:
         "next swarm is the best swarm-size of the old swarm and the moved particles, by "
         "non-dominated rank, then crowding distance)",
         _one_of(SURVIVALS),
+    )
+    elitist_share: float = _setting(
+        1.0,
+        "elitist: the share of the swarm's slots (the first ones) whose next particles are the "
+        "best of their old and moved particles; every other slot takes its moved particle "
+        "whatever it is worth (1: the whole swarm is elitist)",
+        _rule(lambda v: not 0 < v <= 1, "must lie in (0, 1]"),
     )
     personal_best_rule: str = _setting(
         "non-dominated",

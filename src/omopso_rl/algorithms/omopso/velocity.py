@@ -159,6 +159,39 @@ class BareBones:
         return centre + spread * rng.standard_normal(X.shape) - X
 
 
+@dataclass(frozen=True)
+class Hybrid:
+    """Per particle or per weight, the bare-bones draw with probability ``share``, else the
+    velocity rule; or by slot, the bare-bones draw for the first ``slots`` particles (the
+    elitist ones) and the velocity rule for the others. The step taken is the velocity the
+    next velocity move starts from. Both moves are drawn for every particle, then the choice
+    (so the draws do not depend on it)."""
+
+    velocity: VelocityRule
+    share: float
+    choice: str
+    elitist_share: float = 1.0
+
+    def __call__(
+        self,
+        V: np.ndarray,
+        X: np.ndarray,
+        personal_best: np.ndarray,
+        leader: np.ndarray,
+        update: int,
+        planned: float,
+        rng: np.random.Generator,
+    ) -> np.ndarray:
+        drawn = BareBones()(V, X, personal_best, leader, update, planned, rng)
+        moved = self.velocity(V, X, personal_best, leader, update, planned, rng)
+        if self.choice == "slots":
+            bare = np.arange(len(X))[:, None] < round(self.elitist_share * len(X))
+        else:
+            shape = X.shape if self.choice == "weight" else (len(X), 1)
+            bare = rng.random(shape) < self.share
+        return np.where(bare, drawn, moved)
+
+
 def _coefficient(value, end, span: float) -> Schedule:
     # np.isscalar's stub narrows to numpy's scalar types, never to a float: hence the casts
     if end is not None:
@@ -168,9 +201,16 @@ def _coefficient(value, end, span: float) -> Schedule:
     return Uniform(*cast(tuple[float, float], value))
 
 
-def move_rule(params: OMOPSOParameters, xl: np.ndarray, xu: np.ndarray) -> VelocityRule | BareBones:
-    """The move of ``params``: the velocity update, or the bare-bones draw."""
-    return BareBones() if params.move == "bare-bones" else velocity_rule(params, xl, xu)
+def move_rule(
+    params: OMOPSOParameters, xl: np.ndarray, xu: np.ndarray
+) -> VelocityRule | BareBones | Hybrid:
+    """The move of ``params``: the velocity update, the bare-bones draw, or a mix of both."""
+    if params.move == "bare-bones":
+        return BareBones()
+    rule = velocity_rule(params, xl, xu)
+    if params.move == "hybrid":
+        return Hybrid(rule, params.bare_bones_share, params.hybrid_choice, params.elitist_share)
+    return rule
 
 
 def velocity_rule(params: OMOPSOParameters, xl: np.ndarray, xu: np.ndarray) -> VelocityRule:
