@@ -54,6 +54,20 @@ ALGORITHMS: dict[str, tuple[str, dict]] = {
     "cmaes-ws": ("cmaes-ws", {}),
     "omopso-bb": ("omopso-bb", {}),
     "omopso-h": ("omopso-h", {}),
+    "omopso-h-gated": ("omopso-h", {"leader_source": "gated"}),
+    "omopso-h-early50-95": ("omopso-h", {"elitist_share_end": 0.95, "elitist_share_span": 0.5}),
+    "omopso-h-early90": ("omopso-h", {"elitist_share_end": 1.0, "elitist_share_span": 0.9}),
+    "omopso-h-early75-95": ("omopso-h", {"elitist_share_end": 0.95, "elitist_share_span": 0.75}),
+    "omopso-h-gated-early75": (
+        "omopso-h",
+        {"leader_source": "gated", "elitist_share_end": 1.0, "elitist_share_span": 0.75},
+    ),
+    "omopso-h-early50": ("omopso-h", {"elitist_share_end": 1.0, "elitist_share_span": 0.5}),
+    "omopso-h-early75": ("omopso-h", {"elitist_share_end": 1.0, "elitist_share_span": 0.75}),
+    "omopso-h-gated-early50": (
+        "omopso-h",
+        {"leader_source": "gated", "elitist_share_end": 1.0, "elitist_share_span": 0.5},
+    ),
 }
 COLUMN = {"classic": "OMOPSO classic", "omopso": "OMOPSO-RL (paper)"}
 CACHE = Path(__file__).parent / ".cache" / "panel_quality"

@@ -12,7 +12,8 @@ from pymoo.problems import get_problem
 
 from omopso_rl.algorithms.names import display_name
 from omopso_rl.algorithms.omopso.algorithm import OMOPSO
-from omopso_rl.algorithms.omopso.archive import archive_leaders, swarm_leaders
+from omopso_rl.algorithms.omopso.archive import LeaderDraw, archive_leaders, swarm_leaders
+from omopso_rl.algorithms.omopso.operators import elitist_share_at
 from omopso_rl.algorithms.omopso.parameters import OMOPSOParameters
 from omopso_rl.algorithms.omopso.survival import Elitist, Swarm
 from omopso_rl.algorithms.omopso.velocity import BareBones, Hybrid, velocity_rule
@@ -122,6 +123,8 @@ def test_leaders_from_the_archive_change_the_run():
         ({"hybrid_choice": "row"}, "unknown hybrid choice 'row'"),
         ({"elitist_share": 0.0}, "elitist_share must lie in \\(0, 1\\], got 0.0"),
         ({"leader_source": "swarm"}, "unknown leader source 'swarm'"),
+        ({"elitist_share_end": 1.5}, "elitist_share_end must lie in \\(0, 1\\], got 1.5"),
+        ({"elitist_share_span": 0.0}, "elitist_share_span must lie in \\(0, 1\\], got 0.0"),
     ],
 )
 def test_bad_values_are_one_line_errors(options, message):
@@ -155,6 +158,56 @@ def test_the_elitist_slots_draw_leaders_from_their_own_first_front():
     assert all((everyone == row).all(axis=1).any() for row in leader[6:])
 
 
+def test_gated_leaders_enter_the_elitist_pool_only_where_they_dominate_a_member():
+    # elitist slots 0-1 (their front: both), velocity slots 2-3; the leaders: one point that
+    # dominates slot 1, one the front does not dominate but that dominates none of it
+    swarm = Population.new(
+        X=np.array([[0.0], [1.0], [2.0], [3.0]]), F=np.array([[1, 3], [3, 1], [0, 9], [9, 0.0]])
+    )
+    leaders = Population.new(X=np.array([[4.0], [5.0]]), F=np.array([[2, 0.5], [0.5, 5.0]]))
+    # a crowding of zeros: the tournaments draw uniformly from each pool
+    many = [
+        LeaderDraw("gated", 0.5, _Measure())(
+            leaders, np.zeros(2), Population.empty(), swarm, np.random.default_rng(seed)
+        )
+        for seed in range(20)
+    ]
+    elitist = {float(x) for leader in many for x in leader[:2, 0]}
+    assert elitist == {0.0, 4.0}  # slot 1 pushed out, leader 1 kept out
+    others = {float(x) for leader in many for x in leader[2:, 0]}
+    assert others == {4.0, 5.0}  # the velocity slots draw from the leaders
+
+
+def test_the_elitist_share_moves_to_its_end_over_its_span():
+    assert elitist_share_at(0.9, None, 0.5, 20, 26) == 0.9
+    assert elitist_share_at(0.9, 1.0, 0.5, 1, 26) == pytest.approx(0.9)
+    assert elitist_share_at(0.9, 1.0, 0.5, 7, 26) == pytest.approx(0.95)
+    assert elitist_share_at(0.9, 1.0, 0.5, 13, 26) == pytest.approx(1.0)
+    assert elitist_share_at(0.9, 1.0, 0.5, 25, 26) == pytest.approx(1.0)
+
+
+def test_with_the_schedule_every_slot_is_elitist_and_bare_bones_late_in_the_run():
+    algorithm = OMOPSO(20, "hybrid", elitist_share_end=1.0, elitist_share_span=0.5)
+    algorithm.setup(get_problem("zdt1"), termination=("n_gen", 11), seed=3)
+    kept = []
+    for _ in range(11):
+        algorithm.next()
+        kept.append(algorithm._share)
+    assert kept[1] == pytest.approx(0.9) and kept[-1] == 1.0
+    # late, the hybrid move draws bare-bones for all 20 slots
+    move = algorithm.move
+    rng = np.random.default_rng(0)
+    X = algorithm.pop.get("X")
+    best = algorithm.personal_best.get("X")
+    leader = algorithm.leaders.get("X")[: len(X)]
+    leader = np.resize(leader, X.shape)
+    drawn = BareBones()(algorithm.velocity, X, best, leader, 10, 11, np.random.default_rng(0))
+    got = move(algorithm.velocity, X, best, leader, 10, 11, rng)
+    assert np.array_equal(got, drawn)
+    early = move(algorithm.velocity, X, best, leader, 1, 11, np.random.default_rng(0))
+    assert np.array_equal(early[:18], drawn[:18]) and not np.array_equal(early[18:], drawn[18:])
+
+
 def test_the_variant_and_its_registry_entry():
     algorithm = make_algorithm("omopso-h", 20, 2)
     p = algorithm.parameters
@@ -173,6 +226,15 @@ def test_the_variant_and_its_registry_entry():
     # OMOPSO-BB is untouched: every slot elitist, bare-bones draws, the paper's archive
     bb = make_algorithm("omopso-bb", 20, 2).parameters
     assert (bb.move, bb.elitist_share, bb.archive_capacity) == ("bare-bones", 1.0, 100)
+
+
+class _Measure:
+    """A crowding of zeros over one variable and two objectives (a uniform tournament)."""
+
+    n_var, n_obj = 1, 2
+
+    def __call__(self, members):
+        return np.zeros(len(members))
 
 
 def _zdt4_gap(name, seed):

@@ -38,7 +38,7 @@ from ...core.run_settings import DEFAULTS
 from .archive import ArchivePopulation, LeaderDraw, archive_rules, positions
 from .member_evaluations import member_evaluations
 from .mutation import mutation_of
-from .operators import confine_to_bounds
+from .operators import confine_to_bounds, elitist_share_at
 from .parameters import (
     ALGORITHM_KEYWORDS,
     INERTIA_RULES,
@@ -145,6 +145,7 @@ class OMOPSO(Algorithm):
         self.mutation_probability: float | None = None
         self.initial_positions: np.ndarray | None = None
         self._parent_velocity: np.ndarray | None = None
+        self._share = self.parameters.elitist_share  # this generation's (elitist_share_end)
         self._last: dict[str, float] = {}
 
     def start_from(self, X: np.ndarray) -> None:
@@ -234,11 +235,15 @@ class OMOPSO(Algorithm):
         assert self.velocity is not None and self.leaders_crowding is not None
         assert self._epsilon_archive is not None
         X = positions(self.pop, n_var)
-        leader = self.draw_leaders(
-            self.leaders, self.leaders_crowding, self._epsilon_archive, self.pop, rng
-        )
         update = self.n_iter - 1  # velocity updates so far, this one included
         planned = self._planned_generations()
+        p = self.parameters
+        self._share = elitist_share_at(
+            p.elitist_share, p.elitist_share_end, p.elitist_share_span, update, planned
+        )
+        leader = self.draw_leaders(
+            self.leaders, self.leaders_crowding, self._epsilon_archive, self.pop, rng, self._share
+        )
         best = positions(self.personal_best, n_var)
         self._parent_velocity = self.velocity
         V = self.move(self.velocity, X, best, leader, update, planned, rng)
@@ -262,7 +267,7 @@ class OMOPSO(Algorithm):
         assert self.velocity is not None and self._parent_velocity is not None
         old = Swarm(self.pop, self._parent_velocity, self.personal_best)
         moved = Swarm(infills[:n_swarm], self.velocity, self.personal_best)
-        swarm, self._last = self.survival(old, moved, self.problem.n_obj)
+        swarm, self._last = self.survival(old, moved, self.problem.n_obj, self._share)
         self.pop, self.velocity, self.personal_best = (
             swarm.particles,
             swarm.velocity,

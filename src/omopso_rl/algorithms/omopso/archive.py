@@ -17,6 +17,7 @@ from ...core.dominance import (
     CROWDING_MEASURES,
     CrowdingMeasure,
     crowding,
+    dominates,
     non_dominated_mask,
     sanitize_objectives,
 )
@@ -164,9 +165,12 @@ LEADER_POOLS = {"leaders": swarm_leaders, "archive": archive_leaders}
 @dataclass(frozen=True)
 class LeaderDraw:
     """Each particle's leader, by binary tournament on crowding from its pool: the leaders or
-    the ε-archive for every particle (``source``), or, for ``"slots"``, the elitist slots (the
-    first ``elitist_share`` of the swarm) from the non-dominated particles among themselves
-    and the other slots from the leaders."""
+    the ε-archive for every particle (``source``), or, for ``"slots"`` and ``"gated"``, the
+    elitist slots (the first ``elitist_share`` of the swarm) from a pool of their own and the
+    other slots from the leaders. The elitist slots' pool is the first front of their own
+    particles (``"slots"``), or that front with the leaders that dominate at least one of its
+    members in place of the members they dominate (``"gated"``: a leader found by the velocity
+    slots enters only where it is better than an elitist particle in every objective)."""
 
     source: str
     elitist_share: float
@@ -179,20 +183,28 @@ class LeaderDraw:
         archive: Population,
         swarm: Population,
         rng: np.random.Generator,
+        share: float | None = None,
     ) -> np.ndarray:
-        n, n_var = len(swarm), self.crowding.n_var
-        if self.source != "slots":
+        """The leaders of ``swarm``'s particles; ``share``, where given, is this generation's
+        elitist share (``elitist_share_end``)."""
+        n, n_var, n_obj = len(swarm), self.crowding.n_var, self.crowding.n_obj
+        if self.source in LEADER_POOLS:
             pool, values = LEADER_POOLS[self.source](
                 leaders, leaders_crowding, archive, self.crowding
             )
             return positions(pool, n_var)[binary_tournament(values, n, rng)]
-        k = round(self.elitist_share * n)
+        k = round((self.elitist_share if share is None else share) * n)
         if k == 0:  # no elitist slot in a swarm this small
             return positions(leaders, n_var)[binary_tournament(leaders_crowding, n, rng)]
         elite = swarm[:k]
-        front = elite[
-            non_dominated_mask(sanitize_objectives(objectives(elite, self.crowding.n_obj)))
-        ]
+        front = elite[non_dominated_mask(sanitize_objectives(objectives(elite, n_obj)))]
+        if self.source == "gated":
+            # the leaders that dominate a member of the front join it, and push out what they
+            # dominate (the leaders do not dominate one another)
+            F_front = sanitize_objectives(objectives(front, n_obj))
+            F_leaders = sanitize_objectives(objectives(leaders, n_obj))
+            better = dominates(F_leaders[:, None], F_front[None])
+            front = Population.merge(front[~better.any(axis=0)], leaders[better.any(axis=1)])
         own = positions(front, n_var)[binary_tournament(self.crowding(front), k, rng)]
         rest = positions(leaders, n_var)[binary_tournament(leaders_crowding, n - k, rng)]
         return np.concatenate([own, rest])

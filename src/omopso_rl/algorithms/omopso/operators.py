@@ -119,6 +119,17 @@ def inertia_schedule(
     return float(start + (end - start) * schedule_fraction(generation, n_generations))
 
 
+def elitist_share_at(
+    start: float, end: float | None, span: float, update: float, planned: float
+) -> float:
+    """The elitist share of velocity update ``update`` of ``planned`` generations: ``start``
+    throughout if ``end`` is None, else moving linearly from ``start`` (the first update) to
+    ``end``, reached at ``span`` of the run and kept after."""
+    if end is None:
+        return start
+    return float(start + (end - start) * schedule_fraction(update, planned - 1, span))
+
+
 def update_velocity(
     V: np.ndarray,
     X: np.ndarray,

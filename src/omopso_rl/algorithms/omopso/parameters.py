@@ -29,7 +29,7 @@ from .operators import BOUNDARY_RULES
 INERTIA_RULES = ("schedule", "uniform")
 MUTATIONS = ("polynomial", "thirds")
 MOVES = ("velocity", "bare-bones", "hybrid")
-LEADER_SOURCES = ("leaders", "archive", "slots")
+LEADER_SOURCES = ("leaders", "archive", "slots", "gated")
 HYBRID_CHOICES = ("particle", "weight", "slots")
 SURVIVALS = ("generational", "elitist")
 PERSONAL_BEST_RULES = ("non-dominated", "dominance")
@@ -266,7 +266,10 @@ class OMOPSOParameters:
     leader_source: str = _setting(
         "leaders",
         "where each particle's leader is drawn from by binary tournament on crowding: leaders "
-        "(the non-dominated particles cut to leaders_capacity) or archive (the ε-archive)",
+        "(the non-dominated particles cut to leaders_capacity) or archive (the ε-archive); "
+        "slots or gated: the elitist slots from the first front of their own particles "
+        "(slots), or that front with the leaders that dominate one of its members in place of "
+        "those members (gated), the other slots from the leaders",
         _one_of(LEADER_SOURCES, "leader source"),
     )
     survival: str = _setting(
@@ -281,6 +284,17 @@ class OMOPSOParameters:
         "elitist: the share of the swarm's slots (the first ones) whose next particles are the "
         "best of their old and moved particles; every other slot takes its moved particle "
         "whatever it is worth (1: the whole swarm is elitist)",
+        _rule(lambda v: not 0 < v <= 1, "must lie in (0, 1]"),
+    )
+    elitist_share_end: float | None = _setting(
+        None,
+        "None: elitist_share all run; else the share moves linearly from elitist_share to this "
+        "value over the first elitist_share_span of the run (1: the velocity slots only early)",
+        _rule(lambda v: not 0 < v <= 1, "must lie in (0, 1]", optional=True),
+    )
+    elitist_share_span: float = _setting(
+        1.0,
+        "the share of the run over which elitist_share moves to elitist_share_end",
         _rule(lambda v: not 0 < v <= 1, "must lie in (0, 1]"),
     )
     personal_best_rule: str = _setting(

@@ -44,9 +44,12 @@ def replaced_personal_bests(rule: str, moved: Population, best: Population, n_ob
 
 
 class Survival(Protocol):
-    def __call__(self, old: Swarm, moved: Swarm, n_obj: int) -> tuple[Swarm, dict[str, float]]:
+    def __call__(
+        self, old: Swarm, moved: Swarm, n_obj: int, share: float | None = None
+    ) -> tuple[Swarm, dict[str, float]]:
         """The next swarm from the old one and the moved particles (whose ``personal_best`` is
-        still the old swarm's), and what happened (shares of the swarm)."""
+        still the old swarm's), and what happened (shares of the swarm); ``share``, where
+        given, is this generation's elitist share (``elitist_share_end``)."""
         ...
 
 
@@ -56,7 +59,9 @@ class Generational:
 
     rule: str
 
-    def __call__(self, old: Swarm, moved: Swarm, n_obj: int) -> tuple[Swarm, dict[str, float]]:
+    def __call__(
+        self, old: Swarm, moved: Swarm, n_obj: int, share: float | None = None
+    ) -> tuple[Swarm, dict[str, float]]:
         best = moved.personal_best
         replace = replaced_personal_bests(self.rule, moved.particles, best, n_obj)
         best[replace] = moved.particles[replace]
@@ -71,12 +76,14 @@ class Elitist:
     rule: str
     share: float = 1.0
 
-    def __call__(self, old: Swarm, moved: Swarm, n_obj: int) -> tuple[Swarm, dict[str, float]]:
+    def __call__(
+        self, old: Swarm, moved: Swarm, n_obj: int, share: float | None = None
+    ) -> tuple[Swarm, dict[str, float]]:
         n = len(old.particles)
         best = moved.personal_best.copy()
         replace = replaced_personal_bests(self.rule, moved.particles, best, n_obj)
         best[replace] = moved.particles[replace]
-        k = round(self.share * n)
+        k = round((self.share if share is None else share) * n)
         both = Population.merge(old.particles[:k], moved.particles[:k])
         keep = elitist_survivors(sanitize_objectives(objectives(both, n_obj)), k)
         # the first k slots: the best k of the old and moved particles in them; every other

@@ -20,6 +20,7 @@ from .operators import (
     clamp_velocity,
     coefficient_schedule,
     constriction_coefficient,
+    elitist_share_at,
     inertia_schedule,
     update_velocity,
 )
@@ -171,6 +172,8 @@ class Hybrid:
     share: float
     choice: str
     elitist_share: float = 1.0
+    elitist_share_end: float | None = None
+    elitist_share_span: float = 1.0
 
     def __call__(
         self,
@@ -185,7 +188,10 @@ class Hybrid:
         drawn = BareBones()(V, X, personal_best, leader, update, planned, rng)
         moved = self.velocity(V, X, personal_best, leader, update, planned, rng)
         if self.choice == "slots":
-            bare = np.arange(len(X))[:, None] < round(self.elitist_share * len(X))
+            elitist = elitist_share_at(
+                self.elitist_share, self.elitist_share_end, self.elitist_share_span, update, planned
+            )
+            bare = np.arange(len(X))[:, None] < round(elitist * len(X))
         else:
             shape = X.shape if self.choice == "weight" else (len(X), 1)
             bare = rng.random(shape) < self.share
@@ -209,7 +215,14 @@ def move_rule(
         return BareBones()
     rule = velocity_rule(params, xl, xu)
     if params.move == "hybrid":
-        return Hybrid(rule, params.bare_bones_share, params.hybrid_choice, params.elitist_share)
+        return Hybrid(
+            rule,
+            params.bare_bones_share,
+            params.hybrid_choice,
+            params.elitist_share,
+            params.elitist_share_end,
+            params.elitist_share_span,
+        )
     return rule
 
 
