@@ -729,3 +729,61 @@ def test_the_protocols_table_is_the_committed_reports_means():
     ]
     expected = [row for study in PROTOCOL_STUDIES for row in protocol_rows(study)]
     assert quoted == expected
+
+
+# -- the policy set-ups' table (docs/results.md, "Policy set-ups at full length") ---------------
+
+SETUP_HEADING = "## Policy set-ups at full length"
+SETUPS = ("paper", "linear-norm", "norm")
+
+
+def setup_rows(folder: str = "setup-full") -> list[list[str]]:
+    """The set-up table's rows from a committed comparison.json: per environment and
+    algorithm the mean HV (one normalisation), EUM, policies and held-out episode length of
+    each set-up, formatted as the table prints them."""
+    import json
+
+    from omopso_rl.algorithms.names import display_name
+
+    data = json.loads((DOCS / folder / "comparison.json").read_text(encoding="utf-8"))
+    means = {(m["env"], m["algorithm"], m["setup"]): m for m in data["means"]}
+    rows = []
+    for env, algorithm in dict.fromkeys((m["env"], m["algorithm"]) for m in data["means"]):
+        cells = [env, display_name(algorithm)]
+        for name, digits in (("hv", 3), ("eum", 0), ("cardinality", 1), ("episode_length", 0)):
+            for setup in SETUPS:
+                m = means.get((env, algorithm, setup))
+                cells.append("–" if m is None else f"{m[name]:.{digits}f}")
+        rows.append(cells)
+    return rows
+
+
+def test_the_set_up_table_is_the_committed_comparison():
+    text = (DOCS / "results.md").read_text(encoding="utf-8")
+    section = text.split(SETUP_HEADING, 1)[1].split("\n## ", 1)[0]
+    quoted = [
+        [c.strip() for c in line.strip().strip("|").split("|")]
+        for line in section.splitlines()
+        if line.startswith("| mo-")
+    ]
+    quoted = [row for row in quoted if len(row) == 2 + 4 * len(SETUPS)]  # not the tests' rows
+    assert quoted == setup_rows()
+
+
+def test_the_set_up_tests_are_the_committed_comparison_s():
+    import json
+
+    data = json.loads((DOCS / "setup-full" / "comparison.json").read_text(encoding="utf-8"))
+    found = {(t["env"], t["setup"], t["indicator"]): t for t in data["tests"]}
+    text = (DOCS / "results.md").read_text(encoding="utf-8")
+    section = text.split(SETUP_HEADING, 1)[1].split("\n## ", 1)[0]
+    rows = [
+        [c.strip() for c in line.strip().strip("|").split("|")]
+        for line in section.splitlines()
+        if line.startswith("| mo-") and " of 12, " in line
+    ]
+    assert len(rows) == 4
+    for env, setup, *cells in rows:
+        for indicator, cell in zip(("hv", "hv_abs", "eum"), cells, strict=True):
+            test = found[(env, setup, indicator)]
+            assert cell == f"{test['better_in']} of {test['blocks']}, {test['p_holm']:.3f}"
