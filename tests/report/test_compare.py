@@ -5,6 +5,7 @@ ones), set side by side on one HV normalisation."""
 from __future__ import annotations
 
 import json
+import shutil
 import textwrap
 from pathlib import Path
 
@@ -186,3 +187,23 @@ def test_the_morl_baselines_protocol_takes_the_discounted_returns(studies, tmp_p
         final = discounted[(row[2], row[3])]
         assert float(row[5]) == absolute_hypervolume(final, np.array([-100.0, -100.0]))
         assert float(row[7]) == len(final)
+
+
+@pytest.mark.slow
+def test_the_morl_baselines_protocol_without_discounted_returns_is_one_line(
+    studies, tmp_path, capsys
+):
+    _, paper, linear = studies
+    older = tmp_path / "older"
+    shutil.copytree(linear, older)
+    for config in older.glob("runs/*/*/trial_*/config.json"):
+        (config.parent / "held_out_discounted.csv").unlink()
+        data = json.loads(config.read_text())
+        data["held_out"].pop("discount")
+        config.write_text(json.dumps(data))
+    code, _, err = cli(
+        capsys, "compare", paper, older, "--out", tmp_path / "x", "--protocol", "morl-baselines"
+    )
+    assert code == 2
+    one_line(err, "no held-out returns discounted with gamma 0.99", "omopso-rl held-out")
+    assert not (tmp_path / "x").exists()

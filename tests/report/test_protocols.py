@@ -203,10 +203,9 @@ def test_held_out_returns_equal_morl_baselines_own_evaluation_loop():
         env.close()
     settings = record.evaluation_settings(info["episodes"], engine="gym")
     ours = {
-        "returns": evaluate(settings, record.weights, info["seed"]).mean_returns,
-        "discounted": evaluate(replace(settings, gamma=0.99), record.weights, info["seed"]),
+        kind: evaluate(replace(settings, gamma=gamma), record.weights, info["seed"]).mean_returns
+        for kind, gamma in (("returns", 1.0), ("discounted", 0.99))
     }
-    ours["discounted"] = ours["discounted"].mean_returns
     np.testing.assert_allclose(np.array(theirs["returns"]), record.held_out, rtol=1e-9, atol=1e-9)
     np.testing.assert_allclose(ours["returns"], record.held_out, rtol=1e-9, atol=1e-9)
     np.testing.assert_allclose(ours["discounted"], record.held_out_discounted, rtol=1e-9, atol=0)

@@ -26,7 +26,7 @@ import csv
 import io
 import json
 import os
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -42,7 +42,7 @@ from ..analysis.reference_points import declared_point
 from ..analysis.winner_tests import holm
 from ..core.errors import UserError
 from .indicator_values import environment_bounds, final_episodes, final_set
-from .loading import RunResult, load_results, trial_key
+from .loading import RunResult, discounted_runs, load_results, trial_key
 from .protocols import Protocol, protocol_of
 
 # What must be equal in every compared study (config.json keys), and what describes a set-up.
@@ -65,7 +65,6 @@ LABELS = {
 }
 TESTED = ("hv", "hv_abs", "eum")  # the indicators tested against the baseline (higher is better)
 ALPHA = 0.05
-FILES = ("comparison.csv", "comparison.json", "comparison.md")
 
 
 @dataclass
@@ -76,10 +75,21 @@ class Setup:
     path: Path
     runs: list[RunResult]
     settings: dict  # SETUP_KEYS -> value (the study's own)
+    episode_lengths: dict[Path, float]  # run folder -> its mean held-out episode (steps)
 
 
 def _config(run: RunResult) -> dict:
     return json.loads((run.path / "config.json").read_text(encoding="utf-8"))
+
+
+def _episode_length(run: RunResult, config: dict) -> float:
+    """The mean length (steps) of the held-out episodes of the run's final set."""
+    info = config.get("held_out") or {}
+    policies = len(run.held_out) if run.held_out is not None else 0
+    episodes = int(info.get("episodes") or 0)
+    if not policies or not episodes or "steps" not in info:
+        return float("nan")
+    return float(info["steps"]) / (episodes * policies)
 
 
 def _labels(paths: list[Path], names: list[str]) -> list[str]:
@@ -103,7 +113,8 @@ def load_setups(folders: list[Path], labels: list[str] | None = None, trials=Non
         budget = {k: configs[0].get(k) for k in BUDGET_KEYS}
         budget["held_out_episodes"] = runs[0].held_out_episodes
         settings = {k: configs[0].get(k) for k in SETUP_KEYS}
-        loaded.append((folder, runs, settings))
+        lengths = {r.path: _episode_length(r, c) for r, c in zip(runs, configs, strict=True)}
+        loaded.append((folder, runs, settings, lengths))
         names.append(str((configs[0].get("study") or {}).get("name") or Path(folder).name))
         budgets.append(budget)
         missing = [str(r.path) for r in runs if r.held_out is None]
@@ -120,39 +131,24 @@ def load_setups(folders: list[Path], labels: list[str] | None = None, trials=Non
     if len(set(labels)) != len(labels):
         raise UserError(f"--labels must be distinct, got {', '.join(labels)}")
     return [
-        Setup(label, Path(folder), runs, settings)
-        for label, (folder, runs, settings) in zip(labels, loaded, strict=True)
+        Setup(label, Path(folder), runs, settings, lengths)
+        for label, (folder, runs, settings, lengths) in zip(labels, loaded, strict=True)
     ]
-
-
-def _episode_length(run: RunResult) -> float:
-    """The mean length (steps) of the held-out episodes of the run's final set."""
-    info = _config(run).get("held_out") or {}
-    policies = len(run.held_out) if run.held_out is not None else 0
-    episodes = int(info.get("episodes") or 0)
-    if not policies or not episodes or "steps" not in info:
-        return float("nan")
-    return float(info["steps"]) / (episodes * policies)
 
 
 def compare_setups(setups: list[Setup], protocol: Protocol | str = "paper") -> dict:
     """Every run's numbers on one normalisation per environment, the set-ups' means, and the
     tests of each set-up against the first (module docstring)."""
     protocol = protocol_of(protocol) if isinstance(protocol, str) else protocol
-    if protocol.discounted:
-        for setup in setups:
-            for run in setup.runs:
-                if run.held_out_discount != protocol.gamma:
-                    raise UserError(
-                        f"{run.path} has no held-out returns discounted with gamma "
-                        f"{protocol.gamma} (omopso-rl held-out {setup.path})"
-                    )
-            setup.runs = [replace(r, held_out=r.held_out_discounted) for r in setup.runs]
-    envs = list(dict.fromkeys(r.env for s in setups for r in s.runs))
+    shown = {  # the protocol's returns standing for the held-out returns
+        s.label: discounted_runs(s.runs, s.path, protocol.gamma) if protocol.discounted else s.runs
+        for s in setups
+    }
+    envs = list(dict.fromkeys(r.env for s in setups for r in shown[s.label]))
     rows: list[dict] = []
     points = {}
     for env in envs:
-        runs = [(s, r) for s in setups for r in s.runs if r.env == env]
+        runs = [(s, r) for s in setups for r in shown[s.label] if r.env == env]
         finals = [final_set(r, "held-out") for _, r in runs]
         bounds, _ = environment_bounds(finals, [final_episodes(r, "held-out") for _, r in runs])
         point, source = declared_point(env, protocol.reference_points, len(finals[0][0]))
@@ -168,7 +164,7 @@ def compare_setups(setups: list[Setup], protocol: Protocol | str = "paper") -> d
                     "hv_abs": absolute_hypervolume(final, point),
                     "eum": expected_utility(final),
                     "cardinality": float(len(final)),
-                    "episode_length": _episode_length(run),
+                    "episode_length": setup.episode_lengths[run.path],
                 }
             )
     return {
