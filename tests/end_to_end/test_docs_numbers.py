@@ -787,3 +787,85 @@ def test_the_set_up_tests_are_the_committed_comparison_s():
         for indicator, cell in zip(("hv", "hv_abs", "eum"), cells, strict=True):
             test = found[(env, setup, indicator)]
             assert cell == f"{test['better_in']} of {test['blocks']}, {test['p_holm']:.3f}"
+
+
+def worst_run_rows(folder: str) -> list[list[str]]:
+    """The rows of a results.md table of held-out HV and EUM with each algorithm's worst run,
+    from a committed report's table.csv, table_utility.csv and worst_runs.csv, in the report's
+    order, formatted as results.md prints them (marks dropped)."""
+    from omopso_rl.algorithms.names import display_name
+
+    table, utility = _table(folder), _table(folder, utility=True)
+    worst = {(r["env"], r["algorithm"]): r for r in _rows(DOCS / folder / "worst_runs.csv")}
+    rows, previous = [], None
+    for env, algorithm in worst:
+        hv, eum = table[(env, algorithm, "hv")], utility[(env, algorithm, "eum")]
+        bad = worst[(env, algorithm)]
+        rows.append(
+            [
+                env if env != previous else "",
+                display_name(algorithm),
+                f"{float(hv['mean']):.4f} ± {float(hv['std']):.4f}",
+                f"{float(eum['mean']):.1f} ± {float(eum['std']):.1f}",
+                f"{float(bad['hv']):.4f}",
+                f"{float(bad['eum']):.2f}",
+            ]
+        )
+        previous = env
+    return rows
+
+
+def _quoted_rows(heading: str, columns: int) -> list[list[str]]:
+    text = (DOCS / "results.md").read_text(encoding="utf-8")
+    section = text.split(heading, 1)[1].split("\n## ", 1)[0]
+    rows = [
+        [c.strip().strip("*_") for c in line.strip().strip("|").split("|")]
+        for line in section.splitlines()
+        if line.startswith("| mo-") or line.startswith("|  |")
+    ]
+    return [row for row in rows if len(row) == columns]
+
+
+@pytest.mark.parametrize(
+    ("heading", "folder"),
+    [
+        ("## The swarms on the recommended set-up", "swarm-full-norm"),
+    ],
+)
+def test_the_recommended_set_up_tables_are_the_committed_reports(heading, folder):
+    assert _quoted_rows(heading, 6) == worst_run_rows(folder)
+
+
+def test_the_pgmorl_schedule_set_up_table_is_the_committed_comparison():
+    """The OMOPSO-RL+ and PGMORL rows of "Policy set-ups at PGMORL's schedule": each trial's
+    EUM, their mean, and the mean HV and policies, from docs/pgmorl-paper-halfcheetah-setups."""
+    import json
+
+    folder = DOCS / "pgmorl-paper-halfcheetah-setups"
+    runs = _rows(folder / "comparison.csv")
+    means = {
+        (m["setup"], m["algorithm"]): m
+        for m in json.loads((folder / "comparison.json").read_text(encoding="utf-8"))["means"]
+    }
+    keys = [("paper", "omopso-plus"), ("linear-norm", "omopso-plus"), ("norm", "omopso-plus")]
+    keys += [("wide-norm", "omopso-plus"), ("paper", "pgmorl")]
+    expected = []
+    for setup, algorithm in keys:
+        eums = [float(r["eum"]) for r in runs if (r["setup"], r["algorithm"]) == (setup, algorithm)]
+        m = means[(setup, algorithm)]
+        expected.append(
+            [
+                ", ".join(f"{e:,.0f}" for e in eums),
+                f"{m['eum']:,.0f}",
+                f"{m['hv']:.3f}",
+                f"{m['cardinality']:.1f}",
+            ]
+        )
+    text = (DOCS / "results.md").read_text(encoding="utf-8")
+    section = text.split("## Policy set-ups at PGMORL's schedule", 1)[1].split("\n## ", 1)[0]
+    quoted = [
+        [c.strip() for c in line.strip().strip("|").split("|")][1:]
+        for line in section.splitlines()
+        if line.startswith("| ") and not line.startswith("| set-up") and "---" not in line
+    ]
+    assert quoted == expected

@@ -150,3 +150,30 @@ def test_a_seed_gives_the_pinned_files(serial):
 
 def test_two_workers_give_the_same_files(serial, tmp_path):
     assert run_and_hash(tmp_path, workers=2) == serial
+
+
+def test_a_committed_full_length_run_of_omopso_rl_reproduces(tmp_path):
+    """The paper's OMOPSO-RL at full length: trial 1 of the set-up study's paper set-up on
+    hopper (its collapsed run, 69,512 steps, so the cheapest), run again by its study file,
+    gives the committed run folder's files byte for byte (history.csv but its clock)."""
+    root = Path(__file__).resolve().parents[2]
+    committed = root / "docs/setup-full-paper-study/runs/mo-hopper-v5/omopso/trial_01"
+    if not committed.is_dir():
+        pytest.skip("the set-up study's run folders are not here")
+    study = root / "studies" / "setup-full-paper.toml"
+    argv = [
+        "study", str(study), "--out", str(tmp_path), "--envs", "mo-hopper-v5",
+        "--algorithms", "omopso", "--trials", "2", "--shard", "1/2", "--quiet",
+    ]  # fmt: skip
+    assert main(argv) == 0
+    rerun = tmp_path / "runs/mo-hopper-v5/omopso/trial_01"
+    for name in ("front.csv", "held_out.csv", "held_out_discounted.csv", "history_fronts.csv",
+                 "diagnostics.csv", "policies.npz"):  # fmt: skip
+        assert (rerun / name).read_bytes() == (committed / name).read_bytes(), name
+
+    def without_clock(path: Path) -> list[list[str]]:
+        rows = [line.split(",") for line in path.read_text(encoding="utf-8").splitlines()]
+        column = rows[0].index("wall_time_s")
+        return [row[:column] + row[column + 1 :] for row in rows]
+
+    assert without_clock(rerun / "history.csv") == without_clock(committed / "history.csv")

@@ -319,3 +319,21 @@ def test_the_set_up_study_files_share_the_panel_full_budgets_seed_and_trials():
         ]
         for shifted in (False, True)
     }
+
+
+def test_the_panel_on_the_recommended_set_up_is_the_paired_panel_on_that_set_up():
+    """studies/panel-full-norm.toml: panel-full-paired's algorithms and OMOPSO-H, its budgets
+    and trials, and setup-full-norm's seed and set-up, so that study's runs are its own."""
+    root = ROOT / "studies"
+    panel = load_study(root / "panel-full-norm.toml")
+    paired = load_study(root / "panel-full-paired.toml")
+    norm = load_study(root / "setup-full-norm.toml")
+    recommended = load_study(root / "recommended-full.toml")
+    assert panel.paired and panel.seed == norm.seed
+    assert set(panel.algorithms) == set(paired.algorithms) | {"omopso-h"}
+    assert set(norm.algorithms) <= set(panel.algorithms)
+    assert set(panel.environments) == set(paired.environments) == set(norm.environments)
+    for key in ("pop_size", "generations", "episodes", "max_episode_steps", "trials"):
+        assert getattr(panel, key) == getattr(paired, key), key
+    for key in ("held_out_episodes", "hidden", "observation_filter", "obs_std_floor"):
+        assert getattr(panel, key) == getattr(norm, key) == getattr(recommended, key), key
