@@ -830,6 +830,7 @@ def _quoted_rows(heading: str, columns: int) -> list[list[str]]:
     ("heading", "folder"),
     [
         ("## The swarms on the recommended set-up", "swarm-full-norm"),
+        ("## The full-length panel on the recommended set-up", "panel-full-norm"),
     ],
 )
 def test_the_recommended_set_up_tables_are_the_committed_reports(heading, folder):
@@ -869,3 +870,19 @@ def test_the_pgmorl_schedule_set_up_table_is_the_committed_comparison():
         if line.startswith("| ") and not line.startswith("| set-up") and "---" not in line
     ]
     assert quoted == expected
+
+
+def test_the_full_length_panel_on_the_recommended_set_up_quotes_its_committed_runs():
+    runs = DOCS / "panel-full-norm-study" / "runs"
+    if not runs.is_dir():
+        pytest.skip("the panel's run folders are not here")
+    count = len(list(runs.glob("*/*/trial_*/held_out.csv")))
+    whole = len({p.parent.name for p in runs.glob("*/*/trial_*/held_out.csv")})
+    section = _text("docs/results.md").split("The full-length panel on the recommended set-up", 2)[
+        2
+    ]
+    assert f"**7 trials of 10**: {count} runs in" in section
+    assert f"copies the {count} runs" in section
+    assert whole >= 7 and count >= 7 * 24
+    report = _rows(DOCS / "panel-full-norm" / "worst_runs.csv")
+    assert {int(r["n_trials"]) for r in report} == {7}
