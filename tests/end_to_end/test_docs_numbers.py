@@ -876,13 +876,13 @@ def test_the_full_length_panel_on_the_recommended_set_up_quotes_its_committed_ru
     runs = DOCS / "panel-full-norm-study" / "runs"
     if not runs.is_dir():
         pytest.skip("the panel's run folders are not here")
-    count = len(list(runs.glob("*/*/trial_*/held_out.csv")))
-    whole = len({p.parent.name for p in runs.glob("*/*/trial_*/held_out.csv")})
-    section = _text("docs/results.md").split("The full-length panel on the recommended set-up", 2)[
-        2
-    ]
-    assert f"**7 trials of 10**: {count} runs in" in section
+    finished = list(runs.glob("*/*/trial_*/held_out.csv"))
+    count = len(finished)
+    heading = "## The full-length panel on the recommended set-up"
+    section = (DOCS / "results.md").read_text(encoding="utf-8").split(heading, 1)[1]
+    section = " ".join(section.split())  # lines joined
+    assert f"**8 trials of 10**: {count} runs in" in section
     assert f"copies the {count} runs" in section
-    assert whole >= 7 and count >= 7 * 24
+    assert count >= 8 * 24  # the report's 8 whole trials of 24 runs
     report = _rows(DOCS / "panel-full-norm" / "worst_runs.csv")
-    assert {int(r["n_trials"]) for r in report} == {7}
+    assert {int(r["n_trials"]) for r in report} == {8}
