@@ -737,6 +737,17 @@ SETUP_HEADING = "## Policy set-ups at full length"
 SETUPS = ("paper", "linear-norm", "norm")
 
 
+def _section(heading: str) -> str:
+    """The text of results.md from ``heading`` to the next section of its level."""
+    text = (DOCS / "results.md").read_text(encoding="utf-8")
+    return text.split(heading, 1)[1].split("\n## ", 1)[0]
+
+
+def _cells(line: str) -> list[str]:
+    """The cells of a Markdown table row."""
+    return [c.strip() for c in line.strip().strip("|").split("|")]
+
+
 def setup_rows(folder: str = "setup-full") -> list[list[str]]:
     """The set-up table's rows from a committed comparison.json: per environment and
     algorithm the mean HV (one normalisation), EUM, policies and held-out episode length of
@@ -759,12 +770,8 @@ def setup_rows(folder: str = "setup-full") -> list[list[str]]:
 
 
 def test_the_set_up_table_is_the_committed_comparison():
-    text = (DOCS / "results.md").read_text(encoding="utf-8")
-    section = text.split(SETUP_HEADING, 1)[1].split("\n## ", 1)[0]
     quoted = [
-        [c.strip() for c in line.strip().strip("|").split("|")]
-        for line in section.splitlines()
-        if line.startswith("| mo-")
+        _cells(line) for line in _section(SETUP_HEADING).splitlines() if line.startswith("| mo-")
     ]
     quoted = [row for row in quoted if len(row) == 2 + 4 * len(SETUPS)]  # not the tests' rows
     assert quoted == setup_rows()
@@ -775,11 +782,9 @@ def test_the_set_up_tests_are_the_committed_comparison_s():
 
     data = json.loads((DOCS / "setup-full" / "comparison.json").read_text(encoding="utf-8"))
     found = {(t["env"], t["setup"], t["indicator"]): t for t in data["tests"]}
-    text = (DOCS / "results.md").read_text(encoding="utf-8")
-    section = text.split(SETUP_HEADING, 1)[1].split("\n## ", 1)[0]
     rows = [
-        [c.strip() for c in line.strip().strip("|").split("|")]
-        for line in section.splitlines()
+        _cells(line)
+        for line in _section(SETUP_HEADING).splitlines()
         if line.startswith("| mo-") and " of 12, " in line
     ]
     assert len(rows) == 4
@@ -816,11 +821,9 @@ def worst_run_rows(folder: str) -> list[list[str]]:
 
 
 def _quoted_rows(heading: str, columns: int) -> list[list[str]]:
-    text = (DOCS / "results.md").read_text(encoding="utf-8")
-    section = text.split(heading, 1)[1].split("\n## ", 1)[0]
     rows = [
-        [c.strip().strip("*_") for c in line.strip().strip("|").split("|")]
-        for line in section.splitlines()
+        [c.strip("*_") for c in _cells(line)]
+        for line in _section(heading).splitlines()
         if line.startswith("| mo-") or line.startswith("|  |")
     ]
     return [row for row in rows if len(row) == columns]
@@ -862,11 +865,9 @@ def test_the_pgmorl_schedule_set_up_table_is_the_committed_comparison():
                 f"{m['cardinality']:.1f}",
             ]
         )
-    text = (DOCS / "results.md").read_text(encoding="utf-8")
-    section = text.split("## Policy set-ups at PGMORL's schedule", 1)[1].split("\n## ", 1)[0]
     quoted = [
-        [c.strip() for c in line.strip().strip("|").split("|")][1:]
-        for line in section.splitlines()
+        _cells(line)[1:]
+        for line in _section("## Policy set-ups at PGMORL's schedule").splitlines()
         if line.startswith("| ") and not line.startswith("| set-up") and "---" not in line
     ]
     assert quoted == expected
@@ -876,11 +877,9 @@ def test_the_full_length_panel_on_the_recommended_set_up_quotes_its_committed_ru
     runs = DOCS / "panel-full-norm-study" / "runs"
     if not runs.is_dir():
         pytest.skip("the panel's run folders are not here")
-    finished = list(runs.glob("*/*/trial_*/held_out.csv"))
-    count = len(finished)
+    count = len(list(runs.glob("*/*/trial_*/held_out.csv")))
     heading = "## The full-length panel on the recommended set-up"
-    section = (DOCS / "results.md").read_text(encoding="utf-8").split(heading, 1)[1]
-    section = " ".join(section.split())  # lines joined
+    section = " ".join(_section(heading).split())  # lines joined
     assert f"**8 trials of 10**: {count} runs in" in section
     assert f"copies the {count} runs" in section
     assert count >= 8 * 24  # the report's 8 whole trials of 24 runs
