@@ -880,8 +880,8 @@ def test_the_full_length_panel_on_the_recommended_set_up_quotes_its_committed_ru
     count = len(list(runs.glob("*/*/trial_*/held_out.csv")))
     heading = "## The full-length panel on the recommended set-up"
     section = " ".join(_section(heading).split())  # lines joined
-    assert f"**8 trials of 10**: {count} runs in" in section
+    assert f"**10 trials of 10**: {count} runs in" in section
     assert f"copies the {count} runs" in section
-    assert count >= 8 * 24  # the report's 8 whole trials of 24 runs
+    assert count == 10 * 24  # 10 trials of 12 algorithms on 2 environments
     report = _rows(DOCS / "panel-full-norm" / "worst_runs.csv")
-    assert {int(r["n_trials"]) for r in report} == {8}
+    assert {int(r["n_trials"]) for r in report} == {10}
