@@ -4,6 +4,7 @@ ones), set side by side on one HV normalisation."""
 
 from __future__ import annotations
 
+import csv
 import json
 import shutil
 import textwrap
@@ -207,3 +208,28 @@ def test_the_morl_baselines_protocol_without_discounted_returns_is_one_line(
     assert code == 2
     one_line(err, "no held-out returns discounted with gamma 0.99", "omopso-rl held-out")
     assert not (tmp_path / "x").exists()
+
+
+@pytest.mark.slow
+def test_an_ablation_of_one_algorithm_s_options_is_named_and_paired(studies, tmp_path):
+    """A study that differs from the baseline only in ``[algorithm_options.omopso]``: its set-up
+    names the options, the set-ups without options say nothing of them, and the tests pair
+    the (algorithm, trial) blocks, NSGA-II's runs the same in both (its options did not change)."""
+    root, paper, _ = studies
+    ablation = make_study(
+        root, "setup-tiny-mutation", "\n[algorithm_options.omopso]\nmutated_share = 0.5"
+    )
+    out = tmp_path / "ablation"
+    assert main(["compare", str(paper), str(ablation), "--out", str(out)]) == 0
+    comparison = json.loads((out / "comparison.json").read_text(encoding="utf-8"))
+    settings = {s["label"]: s["settings"] for s in comparison["setups"]}
+    assert "algorithm_options" not in settings["paper"]
+    assert settings["mutation"]["algorithm_options"] == {"omopso": {"mutated_share": 0.5}}
+    text = (out / "comparison.md").read_text(encoding="utf-8")
+    assert "- **mutation**: 4-4-4, OMOPSO-RL with mutated_share = 0.5 (" in text
+    assert {t["blocks"] for t in comparison["tests"]} == {4}  # 2 algorithms x 2 trials
+    with open(out / "comparison.csv", encoding="utf-8") as handle:
+        hv = {(r["setup"], r["algorithm"], r["trial"]): r["hv"] for r in csv.DictReader(handle)}
+    assert len(hv) == 8
+    for trial in ("0", "1"):
+        assert hv[("paper", "nsga2", trial)] == hv[("mutation", "nsga2", trial)]

@@ -15,11 +15,11 @@ HELP = "studies of one budget that differ in their policy set-up, on one normali
 DESCRIPTION = (
     "Read the run folders of two or more study folders that share one budget (swarm size, "
     "generations, episodes, episode cap, held-out episodes) and differ in their policy set-up "
-    "(network, observation filter, alive shift), normalise every held-out HV with the bounds "
-    "of all of them, and write comparison.csv, comparison.json and comparison.md: per "
-    "environment, algorithm and set-up the mean HV (and its worst trial), the absolute HV at "
-    "the protocol's reference point, EUM, policies and held-out episode length, and each "
-    "set-up tested against the first (see docs/report.md)."
+    "(network, observation filter, alive shift) or an algorithm's options, normalise every "
+    "held-out HV with the bounds of all of them, and write comparison.csv, comparison.json and "
+    "comparison.md: per environment, algorithm and set-up the mean HV (and its worst trial), "
+    "the absolute HV at the protocol's reference point, EUM, policies and held-out episode "
+    "length, and each set-up tested against the first (see docs/report.md)."
 )
 
 

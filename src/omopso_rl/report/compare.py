@@ -7,6 +7,9 @@ runs of several studies are set side by side here:
 
 - every study must have the same budget (swarm size, generations, episodes per evaluation,
   episode cap and held-out episodes): otherwise a set-up's numbers would carry another budget;
+- the studies may also differ in an algorithm's options (``[algorithm_options]``: an ablation
+  of one algorithm against the study it came from); a set-up whose runs have options names
+  them beside its policy set-up;
 - the HV of every run's held-out final set is normalised with the bounds of *all* the studies'
   final sets of that environment (the report's rule, reference point 1.1), so one number means
   the same in every column; beside it the absolute HV at the protocol's declared reference
@@ -92,6 +95,15 @@ def _episode_length(run: RunResult, config: dict) -> float:
     return float(info["steps"]) / (episodes * policies)
 
 
+def _algorithm_options(runs: list[RunResult], configs: list[dict]) -> dict[str, dict]:
+    """Each algorithm's options (``[algorithm_options]``) where its runs have any."""
+    options: dict[str, dict] = {}
+    for run, config in zip(runs, configs, strict=True):
+        if config.get("algorithm_options"):
+            options.setdefault(run.algorithm, config["algorithm_options"])
+    return options
+
+
 def _labels(paths: list[Path], names: list[str]) -> list[str]:
     """The studies' names without the prefix they share (``setup-full-paper`` -> ``paper``)."""
     prefix = os.path.commonprefix(names) if len(names) > 1 else ""
@@ -113,6 +125,9 @@ def load_setups(folders: list[Path], labels: list[str] | None = None, trials=Non
         budget = {k: configs[0].get(k) for k in BUDGET_KEYS}
         budget["held_out_episodes"] = runs[0].held_out_episodes
         settings = {k: configs[0].get(k) for k in SETUP_KEYS}
+        options = _algorithm_options(runs, configs)
+        if options:  # only when given, so a comparison of set-ups alone reads as before
+            settings["algorithm_options"] = options
         lengths = {r.path: _episode_length(r, c) for r, c in zip(runs, configs, strict=True)}
         loaded.append((folder, runs, settings, lengths))
         names.append(str((configs[0].get("study") or {}).get("name") or Path(folder).name))
@@ -244,6 +259,9 @@ def _describe(settings: dict) -> str:
         parts.append(f"{settings['observation_filter']} observations")
     if settings.get("alive_shift"):
         parts.append(f"shift {settings['alive_shift']:g}")
+    for algorithm, options in (settings.get("algorithm_options") or {}).items():
+        given = ", ".join(f"{key} = {value!r}" for key, value in options.items())
+        parts.append(f"{display_name(algorithm)} with {given}")
     return ", ".join(parts)
 
 
