@@ -885,3 +885,83 @@ def test_the_full_length_panel_on_the_recommended_set_up_quotes_its_committed_ru
     assert count == 10 * 24  # 10 trials of 12 algorithms on 2 environments
     report = _rows(DOCS / "panel-full-norm" / "worst_runs.csv")
     assert {int(r["n_trials"]) for r in report} == {10}
+
+
+# The rows of results.md's ablation table, in order: (set-up of docs/ablation-full-norm, algorithm).
+ABLATION_ROWS = [
+    ("panel", "omopso-plus"),
+    ("mutation", "omopso-plus"),
+    ("mutation-rate", "omopso-plus"),
+    ("mutated-share", "omopso-plus"),
+    ("local-search", "omopso-plus"),
+    ("mutation-no-local-search", "omopso-plus"),
+    ("panel", "omopso"),
+]
+
+
+def _trial_values(runs: list[dict], key: tuple[str, str, str], name: str) -> list[float]:
+    """``name`` of the comparison's runs of (env, set-up, algorithm) ``key``, in trial order."""
+    chosen = [r for r in runs if (r["env"], r["setup"], r["algorithm"]) == key]
+    return [float(r[name]) for r in sorted(chosen, key=lambda r: int(r["trial"]))]
+
+
+def ablation_rows() -> list[list[str]]:
+    """From docs/ablation-full-norm/comparison.csv: hopper's held-out EUM of each trial, the
+    trials collapsed (HV < 0.3 on the comparison's one normalisation), hopper's mean HV, and
+    halfcheetah's mean HV and EUM ("–" where a study has no halfcheetah runs yet)."""
+    runs = _rows(DOCS / "ablation-full-norm" / "comparison.csv")
+    rows = []
+    for setup, algorithm in ABLATION_ROWS:
+        eum = _trial_values(runs, ("mo-hopper-v5", setup, algorithm), "eum")
+        hv = _trial_values(runs, ("mo-hopper-v5", setup, algorithm), "hv")
+        cheetah_hv = _trial_values(runs, ("mo-halfcheetah-v5", setup, algorithm), "hv")
+        cheetah_eum = _trial_values(runs, ("mo-halfcheetah-v5", setup, algorithm), "eum")
+        cheetah = ["–", "–"]
+        if cheetah_hv:
+            cheetah = [f"{mean(cheetah_hv):.3f}", f"{mean(cheetah_eum):.0f}"]
+        rows.append(
+            [f"{e:.0f}" for e in eum] + [str(sum(h < 0.3 for h in hv)), f"{mean(hv):.3f}"] + cheetah
+        )
+    return rows
+
+
+def test_the_ablation_table_is_the_committed_comparison():
+    quoted = [
+        [c.strip("*_") for c in _cells(line)[1:]]
+        for line in _section("## OMOPSO-RL+'s additions at full length").splitlines()
+        if line.startswith("| ") and len(_cells(line)) == 15 and "---" not in line
+    ][1:]  # the header row dropped
+    assert quoted == ablation_rows()
+
+
+def _first_standing(run: Path, energy: float = 700.0) -> str:
+    """The first generation whose archive (history_fronts.csv) holds a policy with a training
+    energy return of at least ``energy``, or "never"."""
+    for row in _rows(run / "history_fronts.csv"):
+        if float(row["energy"]) >= energy:
+            return row["generation"]
+    return "never"
+
+
+def test_algorithm_md_s_first_standing_generations_are_the_committed_runs():
+    """docs/algorithm.md, "Why OMOPSO-RL+ collapses on hopper": its table of the generation at
+    which each hopper run's archive first held a standing policy, from the run folders."""
+    studies = [("panel-full-norm", "omopso"), ("panel-full-norm", "omopso-plus")] + [
+        (f"ablation-full-norm-{name}", "omopso-plus")
+        for name in ("mutation", "mutation-rate", "mutated-share", "local-search")
+        + ("mutation-no-local-search",)
+    ]
+    expected = []
+    for study, algorithm in studies:
+        runs = DOCS / f"{study}-study" / "runs" / "mo-hopper-v5" / algorithm
+        if not runs.is_dir():
+            pytest.skip("the run folders are not here")
+        expected.append([_first_standing(runs / f"trial_{t:02d}") for t in range(10)])
+    text = (DOCS / "algorithm.md").read_text(encoding="utf-8")
+    section = text.split("### Why OMOPSO-RL+ collapses on hopper", 1)[1].split("\n### ", 1)[0]
+    quoted = [
+        _cells(line)[1:]
+        for line in section.splitlines()
+        if line.startswith("| OMOPSO-RL") and len(_cells(line)) == 11
+    ]
+    assert quoted == expected

@@ -337,3 +337,26 @@ def test_the_panel_on_the_recommended_set_up_is_the_paired_panel_on_that_set_up(
         assert getattr(panel, key) == getattr(paired, key), key
     for key in ("held_out_episodes", "hidden", "observation_filter", "obs_std_floor"):
         assert getattr(panel, key) == getattr(norm, key) == getattr(recommended, key), key
+
+
+@pytest.mark.parametrize(
+    "name",
+    ["mutation", "mutation-rate", "local-search", "mutated-share", "mutation-no-local-search"],
+)
+def test_an_ablation_on_the_recommended_set_up_differs_from_the_panel_only_in_its_options(name):
+    """studies/ablation-full-norm-*.toml: the panel's OMOPSO-RL+ jobs with one addition changed,
+    so that each of its runs is paired with the panel's run of the same trial (the same seed,
+    trial seed and settings; docs/algorithm.md, "Why OMOPSO-RL+ collapses on hopper")."""
+    panel = load_study(ROOT / "studies" / "panel-full-norm.toml")
+    ablation = load_study(ROOT / "studies" / f"ablation-full-norm-{name}.toml")
+    assert ablation.algorithms == ("omopso-plus",) and ablation.algorithm_options["omopso-plus"]
+    assert not panel.algorithm_options["omopso-plus"]
+    for key in ("seed", "paired", "environments", "trials"):
+        assert getattr(ablation, key) == getattr(panel, key), key
+    assert ablation.shared() == panel.shared()
+    jobs = {(j.env_id, j.trial): j for j in panel.jobs() if j.algorithm == "omopso-plus"}
+    for job in ablation.jobs():
+        assert (job.seed, job.trial_seed) == (
+            jobs[(job.env_id, job.trial)].seed,
+            jobs[(job.env_id, job.trial)].trial_seed,
+        )
