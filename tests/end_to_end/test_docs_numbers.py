@@ -737,10 +737,12 @@ SETUP_HEADING = "## Policy set-ups at full length"
 SETUPS = ("paper", "linear-norm", "norm")
 
 
-def _section(heading: str) -> str:
-    """The text of results.md from ``heading`` to the next section of its level."""
-    text = (DOCS / "results.md").read_text(encoding="utf-8")
-    return text.split(heading, 1)[1].split("\n## ", 1)[0]
+def _section(heading: str, document: str = "results.md") -> str:
+    """The text of ``document`` (in docs/) from ``heading`` to the next section heading of its
+    level or a higher one (``##`` at the highest: a ``# `` line in a code block is a comment)."""
+    text = (DOCS / document).read_text(encoding="utf-8")
+    level = len(heading) - len(heading.lstrip("#"))
+    return re.split(rf"\n#{{2,{level}}} ", text.split(heading, 1)[1], maxsplit=1)[0]
 
 
 def _cells(line: str) -> list[str]:
@@ -908,7 +910,7 @@ def _trial_values(runs: list[dict], key: tuple[str, str, str], name: str) -> lis
 def ablation_rows() -> list[list[str]]:
     """From docs/ablation-full-norm/comparison.csv: hopper's held-out EUM of each trial, the
     trials collapsed (HV < 0.3 on the comparison's one normalisation), hopper's mean HV, and
-    halfcheetah's mean HV and EUM ("–" where a study has no halfcheetah runs yet)."""
+    halfcheetah's mean HV and EUM."""
     runs = _rows(DOCS / "ablation-full-norm" / "comparison.csv")
     rows = []
     for setup, algorithm in ABLATION_ROWS:
@@ -916,11 +918,10 @@ def ablation_rows() -> list[list[str]]:
         hv = _trial_values(runs, ("mo-hopper-v5", setup, algorithm), "hv")
         cheetah_hv = _trial_values(runs, ("mo-halfcheetah-v5", setup, algorithm), "hv")
         cheetah_eum = _trial_values(runs, ("mo-halfcheetah-v5", setup, algorithm), "eum")
-        cheetah = ["–", "–"]
-        if cheetah_hv:
-            cheetah = [f"{mean(cheetah_hv):.3f}", f"{mean(cheetah_eum):.0f}"]
         rows.append(
-            [f"{e:.0f}" for e in eum] + [str(sum(h < 0.3 for h in hv)), f"{mean(hv):.3f}"] + cheetah
+            [f"{e:.0f}" for e in eum]
+            + [str(sum(h < 0.3 for h in hv)), f"{mean(hv):.3f}"]
+            + [f"{mean(cheetah_hv):.3f}", f"{mean(cheetah_eum):.0f}"]
         )
     return rows
 
@@ -957,8 +958,7 @@ def test_algorithm_md_s_first_standing_generations_are_the_committed_runs():
         if not runs.is_dir():
             pytest.skip("the run folders are not here")
         expected.append([_first_standing(runs / f"trial_{t:02d}") for t in range(10)])
-    text = (DOCS / "algorithm.md").read_text(encoding="utf-8")
-    section = text.split("### Why OMOPSO-RL+ collapses on hopper", 1)[1].split("\n### ", 1)[0]
+    section = _section("### Why OMOPSO-RL+ collapses on hopper", "algorithm.md")
     quoted = [
         _cells(line)[1:]
         for line in section.splitlines()

@@ -356,7 +356,5 @@ def test_an_ablation_on_the_recommended_set_up_differs_from_the_panel_only_in_it
     assert ablation.shared() == panel.shared()
     jobs = {(j.env_id, j.trial): j for j in panel.jobs() if j.algorithm == "omopso-plus"}
     for job in ablation.jobs():
-        assert (job.seed, job.trial_seed) == (
-            jobs[(job.env_id, job.trial)].seed,
-            jobs[(job.env_id, job.trial)].trial_seed,
-        )
+        twin = jobs[(job.env_id, job.trial)]
+        assert (job.seed, job.trial_seed) == (twin.seed, twin.trial_seed)
